@@ -163,8 +163,11 @@ def main():
     t_rows = timings(lambda i: sky.row_terms(scene, vz), runs)[0]
     geo = render._fisheye_geometry(400)
     t_frows = timings(lambda i: sky.row_terms(scene, geo["l"] * 90.0), runs)[0]
-    print(f"  of which sky.scene_terms {t_scene:.3f} ms, sky.row_terms ×200 rows {t_rows:.3f} ms, "
-          f"×{geo['l'].size} fisheye radii {t_frows:.3f} ms")
+    t_loop_rows = timings(lambda i: render._row_arrays(scene, geo["l"] * 90.0), runs)[0]
+    print(f"  of which sky.scene_terms {t_scene:.3f} ms; the row terms (sky.row_F) ×{geo['l'].size} "
+          f"fisheye radii: in the renderer's row loop {t_loop_rows:.3f} ms")
+    print(f"  sky.row_terms (the array API: checks, gufunc, Rows) ×200 rows {t_rows:.3f} ms, "
+          f"×{geo['l'].size} radii {t_frows:.3f} ms")
 
     # The array path for the same 800×200 F (sky.indicatrix on every pixel).
     d = render.panorama_directions(800, 200, center_azimuth=180.0)

@@ -431,26 +431,30 @@ def _scene(sun_zenith, altitude_km, turbidity, ozone_du, atmosphere):
                            ozone_du=ozone_du, atmosphere=atmosphere)
 
 
-@njit(cache=True)
-def _pack_rows(refracted_zenith, V2, FR, FM, TA):
-    n = refracted_zenith.shape[0]
+@njit(cache=True, error_model="numpy", nogil=True)
+def _pack_rows(view_zenith, sc):
+    n = view_zenith.shape[0]
     out = np.empty((n, 12))
     for k in range(n):
-        z = refracted_zenith[k] * (math.pi / 180.0)
+        _, _, _, V2, zr, c0, c1, c2 = sky.row_F(
+            view_zenith[k], sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6], sc[7], sc[8], sc[9],
+            sc[10], sc[11], sc[12], sc[13], sc[14], sc[15], sc[16], sc[17], sc[18])
+        z = zr * (math.pi / 180.0)
         out[k, 0], out[k, 1] = math.sin(z), math.cos(z)
-        out[k, 2] = _NO_SHADOW if V2[k] == math.inf else V2[k]
-        for c in range(3):
-            out[k, 3 + c], out[k, 6 + c], out[k, 9 + c] = FR[k, c], FM[k, c], TA[k, c]
+        out[k, 2] = min(V2, _NO_SHADOW)
+        for c, ch in ((0, c0), (1, c1), (2, c2)):
+            out[k, 3 + c], out[k, 6 + c], out[k, 9 + c] = ch[3], ch[4], ch[5]
     return out
 
 
 def _row_arrays(scene, view_zenith):
-    """sky.row_terms packed for the loops: (n, 12) rows of sin and cos of the refracted
-    zenith angle θv + ζ, V2 (finite, see _NO_SHADOW), FR (3), FM_row (3), ŤA (3)."""
-    rows = sky.row_terms(scene, view_zenith)
-    c = np.ascontiguousarray
-    return _pack_rows(c(rows.refracted_zenith, dtype=np.float64), c(rows.V2, dtype=np.float64),
-                      c(rows.FR), c(rows.FM_row), c(rows.TA))
+    """sky.row_F for each view zenith angle, packed for the loops: (n, 12) rows of sin and cos
+    of the refracted zenith angle θv + ζ, V2 (finite, see _NO_SHADOW), FR (3), FM_row (3),
+    ŤA (3). The angles come from the picture's geometry, inside 0…90°+Δe by construction."""
+    sc = np.array([scene.altitude_km, scene.dip, scene.msR, scene.msM, scene.W1, scene.W2,
+                   scene.V0, scene.V2_scale, scene.CR, scene.CM, *scene.R, *scene.M, *scene.TO],
+                  dtype=np.float64)
+    return _pack_rows(np.ascontiguousarray(view_zenith, dtype=np.float64), sc)
 
 
 def _scene_scalars(scene):

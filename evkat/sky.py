@@ -7,7 +7,9 @@ integrated numerically. The code follows the Appendix's refresh column:
 - :func:`scene_terms` holds what depends on the Sun, the observer and the atmosphere only
   (air masses in the Sun's direction, Mie coefficients, twilight coefficients, ...).
 - :func:`row_terms` adds what depends on the view zenith angle θv (view air masses, two-stream
-  transmittances, scatter ratio, Rayleigh indicatrix, Venus-belt scale).
+  transmittances, scatter ratio, Rayleigh indicatrix, Venus-belt scale). The per-row equations
+  are written once, in the scalar kernel :func:`row_F` (compiled with numba): :func:`row_terms`
+  maps it over arrays, the renderer inlines it into its row loop.
 - :func:`cos_incidence` and :func:`pixel_indicatrix` add what depends on the azimuth too
   (the incidence angle γ, phase functions, Mie indicatrix, aureole, Sun disc). The per-pixel
   equations are written once, in the scalar kernel :func:`pixel_F` (compiled with numba):
@@ -30,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import guvectorize, njit
+from numba import guvectorize, njit, vectorize
 
 from .errors import EvkatError
 
@@ -158,28 +160,29 @@ def check_view_zenith(view_zenith, altitude_km=0.0):
 # Air masses (Sections 3.6, 3.7, 3.13)
 
 
+@vectorize(["f8(f8, f8)"], cache=True)
 def relative_air_mass(cos_zenith, ratio):
     """Homogeneous spherical air mass m0(θ) = √(r²cos²θ + 2r + 1) − r·cosθ (Section 3.6).
 
-    ``ratio`` r is Earth radius over layer height: 500 Rayleigh, 1500 Mie, 125 ozone.
+    ``ratio`` r is Earth radius over layer height: 500 Rayleigh, 1500 Mie, 125 ozone. A numpy
+    ufunc; compiled code (:func:`row_F`) calls it on scalars.
     """
-    c = np.asarray(cos_zenith, dtype=float)
-    return np.sqrt(ratio * ratio * c * c + 2.0 * ratio + 1.0) - ratio * c
+    return math.sqrt(ratio * ratio * cos_zenith * cos_zenith + 2.0 * ratio + 1.0) - ratio * cos_zenith
 
 
+@vectorize(["f8(f8, f8)"], cache=True)
 def tangent_height(altitude_km, zenith_deg):
     """Altitude corrected for a ray below the astronomical horizon, km (Sections 3.7, 3.13).
 
     H if cos θ > 0, else H + 6371 − 6371/sin θ: the height of the ray's lowest point above
     sea level (negative for the Sun once it is below the dipped horizon, θs > 90° + Δe: the
     straight line to the Sun then passes −Hs km below sea level; W1 and W2 turn that depth
-    into darkness).
+    into darkness). A numpy ufunc; compiled code (:func:`row_F`) calls it on scalars.
     """
-    z = np.asarray(zenith_deg, dtype=float) * _RAD
-    h = np.asarray(altitude_km, dtype=float)
-    with np.errstate(divide="ignore", over="ignore"):  # the unused branch near θ = 0
-        low = h + EARTH_RADIUS_KM - EARTH_RADIUS_KM / np.sin(z)
-    return np.where(np.cos(z) > 0.0, h, low)
+    z = zenith_deg * (math.pi / 180.0)
+    if math.cos(z) > 0.0:
+        return altitude_km
+    return altitude_km + EARTH_RADIUS_KM - EARTH_RADIUS_KM / math.sin(z)
 
 
 # --------------------------------------------------------------------------------------------
@@ -209,12 +212,15 @@ class Scene:
     tau_sR: np.ndarray
     tau_sM: np.ndarray
     tau_O: np.ndarray
+    TO: np.ndarray  # e^(−τO): the ozone transmittance shared by ŤA and S, S+(3,)
     W1: np.ndarray
     W2: np.ndarray
     W3: np.ndarray
     V0: np.ndarray  # Venus-belt shadow threshold, degrees
     V1: np.ndarray
+    V2_scale: np.ndarray  # V1/(1 − cos V0) when V0 < 0 (V2 = V2_scale·sin(91°+Δe−θv)), else 0
     CTG: np.ndarray  # deep-twilight cutoff
+    CR: np.ndarray  # 21/(3+d), the Rayleigh indicatrix's factor (0 without one: Mars)
     CM: np.ndarray  # 3·ωM·(1−g²)/(3+d+2dg²), the Mie phase normalisation times 3ωM
     Z: np.ndarray  # zenith Rayleigh floor, S+(3,)
 
@@ -293,7 +299,11 @@ def scene_terms(sun_zenith, *, altitude_km=0.0, turbidity=3.0, ozone_du=300.0, a
     W3 = np.exp(0.3 - 0.05 * msR - 1.7 * W1) + 1e-5
     V0 = 89.0 - dip - ts  # Section 3.14
     V1 = (2.0 + dip) / 120.0
+    shadow = V0 < 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):  # V0 = 0 casts no shadow
+        V2_scale = np.where(shadow, V1 / (1.0 - np.cos(V0 * _RAD)), 0.0)
     CTG = 0.002 * np.exp(-H / 8.4)
+    CR = 21.0 / (3.0 + d) if atmosphere.rayleigh_indicatrix else np.zeros_like(d)
     CM = 3.0 * atmosphere.albedo * (1.0 - g * g) / (3.0 + d + 2.0 * d * g * g)
 
     shape = np.broadcast_shapes(ts.shape, H.shape, T.shape, DU.shape)
@@ -303,8 +313,8 @@ def scene_terms(sun_zenith, *, altitude_km=0.0, turbidity=3.0, ozone_du=300.0, a
         atmosphere=atmosphere, sun_zenith=b(ts), altitude_km=b(H), cos_sun=b(cos_s),
         sin_sun=b(sin_s), dip=b(dip), Hs=b(Hs), msR=b(msR), msM=b(msM), mO=b(mO), R=R,
         M=bc(M), MH=b(MH), d=b(d), g=b(g), tau_sR=bc(tau_sR), tau_sM=bc(tau_sM),
-        tau_O=bc(tau_O), W1=b(W1), W2=b(W2), W3=b(W3), V0=b(V0), V1=b(V1), CTG=b(CTG),
-        CM=b(CM), Z=np.zeros(shape + (3,)),
+        tau_O=bc(tau_O), TO=bc(np.exp(-tau_O)), W1=b(W1), W2=b(W2), W3=b(W3), V0=b(V0),
+        V1=b(V1), V2_scale=b(V2_scale), CTG=b(CTG), CR=b(CR), CM=b(CM), Z=np.zeros(shape + (3,)),
     )
     # Z = FR at θv = 0: the zenith Rayleigh term, without the Venus division.
     zenith = row_terms(scene, np.zeros(shape), checked=False)
@@ -333,6 +343,60 @@ class Rows:
     refracted_zenith: np.ndarray  # θv + ζ, ζ = mvR/57 (Section 3.8), degrees
 
 
+@njit(inline="always", cache=True)
+def _row_channel(R, M, mvR, mvM, rR, rM, fS, TO, CR, CM):
+    """One channel's row terms: τvR, τvM, S, FR, FM_row, ŤA (see :func:`row_F`)."""
+    tau_vR, tau_vM = R * mvR, M * mvM
+    tau_v = tau_vR + tau_vM
+    # Scatter ratio with ozone and the twilight indicatrix (3.9, 3.10, 3.13):
+    # (1 − e^(−τvR−τvM))/(7τvR + τvM)·e^(−τO − W1/mvR − W2); e^(−τO) is the scene's TO.
+    S = -math.expm1(-tau_v) / (7.0 * tau_vR + tau_vM) * TO * fS
+    # Two-stream transmittances (3.10): ŤR = 2/(2 + √τvR·√τsR), ŤM = e^(−√τvM·√τsM/6), with
+    # √τv·√τs = R·√(mvR·msR) (and M·√(mvM·msM)): rR, rM are the root air masses.
+    FR = CR * tau_vR * 2.0 / (2.0 + R * rR) * S
+    FM = CM * tau_vM * math.exp(-M * rM / 6.0) * S
+    return tau_vR, tau_vM, S, FR, FM, TO * math.exp(-tau_v)
+
+
+@njit(inline="always", cache=True)
+def row_F(tv, H, dip, msR, msM, W1, W2, V0, V2_scale, CR, CM, R0, R1, R2, M0, M1, M2, TO0,
+          TO1, TO2):
+    """The Appendix's per-row terms for one apparent view zenith angle ``tv`` (degrees).
+
+    The other arguments are the scene's (:class:`Scene`; R, M and TO per channel). Returns
+    ``(Hv, mvR, mvM, V2, refracted_zenith, ch0, ch1, ch2)``, each ``ch`` the channel's
+    ``(τvR, τvM, S, FR, FM_row, ŤA)``. This scalar function is the one implementation of the
+    per-row equations (Sections 3.6–3.14): :func:`row_terms` maps it over arrays and the renderer
+    inlines it into its row loops.
+    """
+    cos_v = math.cos(tv * (math.pi / 180.0))
+    Hv = tangent_height(H, tv)
+    # View air masses (3.6), limited before the altitude factor (3.7, 3.13).
+    mvR = min(relative_air_mass(cos_v, 500.0), 75.0) * math.exp(-Hv / 8.4)
+    mvM = min(relative_air_mass(cos_v, 1500.0), 200.0) * math.exp(-Hv / 1.2)
+    fS = math.exp(-W1 / mvR - W2)
+    rR, rM = math.sqrt(mvR * msR), math.sqrt(mvM * msM)
+    # Venus-belt vertical scale (3.14): ∞ when the Earth casts no shadow (V0 ≥ 0).
+    V2 = V2_scale * math.sin((91.0 + dip - tv) * (math.pi / 180.0)) if V0 < 0.0 else math.inf
+    return (Hv, mvR, mvM, V2, tv + mvR / 57.0,
+            _row_channel(R0, M0, mvR, mvM, rR, rM, fS, TO0, CR, CM),
+            _row_channel(R1, M1, mvR, mvM, rR, rM, fS, TO1, CR, CM),
+            _row_channel(R2, M2, mvR, mvM, rR, rM, fS, TO2, CR, CM))
+
+
+@guvectorize(["void(f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8[:], f8[:], f8[:], "
+              "f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:])"],
+             "(),(),(),(),(),(),(),(),(),(),(),(n),(n),(n)->(),(),(),(),(),(n),(n),(n),(n),(n),(n)",
+             cache=True)
+def _row_terms_array(tv, H, dip, msR, msM, W1, W2, V0, V2_scale, CR, CM, R, M, TO,
+                     Hv, mvR, mvM, V2, zr, tau_vR, tau_vM, S, FR, FM, TA):
+    Hv[0], mvR[0], mvM[0], V2[0], zr[0], c0, c1, c2 = row_F(
+        tv, H, dip, msR, msM, W1, W2, V0, V2_scale, CR, CM, R[0], R[1], R[2], M[0], M[1], M[2],
+        TO[0], TO[1], TO[2])
+    for c, ch in ((0, c0), (1, c1), (2, c2)):
+        tau_vR[c], tau_vM[c], S[c], FR[c], FM[c], TA[c] = ch
+
+
 def row_terms(scene: Scene, view_zenith, *, checked=True) -> Rows:
     """Compute the per-row terms for apparent view zenith angles ``view_zenith`` (degrees).
 
@@ -340,41 +404,16 @@ def row_terms(scene: Scene, view_zenith, *, checked=True) -> Rows:
     view air masses mvR, mvM limited before the altitude factor (Sections 3.6, 3.7, 3.13),
     two-stream transmittances ŤR, ŤM and the aureole's ŤA (3.10, 3.12), the scatter ratio S
     with ozone and the twilight terms (3.9, 3.10, 3.13), the Rayleigh indicatrix FR (3.10; zero
-    when the atmosphere has none, Section 5) and the Venus-belt scale V2 (3.14).
+    when the atmosphere has none, Section 5) and the Venus-belt scale V2 (3.14): :func:`row_F`
+    over arrays.
     """
     tv = check_view_zenith(view_zenith, scene.altitude_km) if checked else np.asarray(view_zenith, float)
-    H = scene.altitude_km
-    cos_v = np.cos(tv * _RAD)
-    Hv = tangent_height(H, tv)
-    # The view air masses are limited before the altitude factor (Section 3.13).
-    mvR = np.minimum(relative_air_mass(cos_v, 500.0), 75.0) * np.exp(-Hv / 8.4)
-    mvM = np.minimum(relative_air_mass(cos_v, 1500.0), 200.0) * np.exp(-Hv / 1.2)
-
-    R = scene.R
-    tau_vR = R * mvR[..., None]
-    tau_vM = scene.M * mvM[..., None]
-    # Two-stream transmittances with the geometric-mean trace length (Section 3.10).
-    TR = 2.0 / (2.0 + np.sqrt(tau_vR * scene.tau_sR))
-    TM = np.exp(-np.sqrt(tau_vM * scene.tau_sM) / 6.0)
-    TA = np.exp(-scene.tau_O - tau_vR - tau_vM)
-    # Scatter ratio with ozone and the twilight indicatrix (Sections 3.9, 3.13).
-    with np.errstate(divide="ignore", invalid="ignore"):
-        S = (-np.expm1(-tau_vR - tau_vM) / (7.0 * tau_vR + tau_vM)
-             * np.exp(-scene.tau_O - (scene.W1 / mvR)[..., None] - scene.W2[..., None]))
-    d = scene.d[..., None]
-    if scene.atmosphere.rayleigh_indicatrix:
-        FR = 21.0 / (3.0 + d) * tau_vR * TR * S
-    else:
-        FR = np.zeros(np.broadcast_shapes(tau_vR.shape, S.shape))
-    FM_row = scene.CM[..., None] * tau_vM * TM * S
-
-    with np.errstate(divide="ignore", invalid="ignore"):
-        V2_shadow = scene.V1 * np.sin((91.0 + scene.dip - tv) * _RAD) / (1.0 - np.cos(scene.V0 * _RAD))
-    V2 = np.where(scene.V0 >= 0.0, np.inf, V2_shadow)
-    return Rows(
-        view_zenith=tv, Hv=Hv, mvR=mvR, mvM=mvM, tau_vR=tau_vR, tau_vM=tau_vM, S=S, FR=FR,
-        FM_row=FM_row, TA=TA, V2=V2, refracted_zenith=tv + mvR / 57.0,
-    )
+    Hv, mvR, mvM, V2, zr, tau_vR, tau_vM, S, FR, FM, TA = _row_terms_array(
+        tv, scene.altitude_km, scene.dip, scene.msR, scene.msM, scene.W1, scene.W2, scene.V0,
+        scene.V2_scale, scene.CR, scene.CM, scene.R, scene.M, scene.TO)
+    return Rows(view_zenith=np.broadcast_to(tv, Hv.shape), Hv=Hv, mvR=mvR, mvM=mvM,
+                tau_vR=tau_vR, tau_vM=tau_vM, S=S, FR=FR, FM_row=FM, TA=TA, V2=V2,
+                refracted_zenith=zr)
 
 
 # --------------------------------------------------------------------------------------------
