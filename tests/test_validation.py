@@ -23,6 +23,8 @@ DOC_RMS_MEDIAN = {"Evkat": 0.169, "Preetham 1999": 0.250, "CIE type 12": 0.188}
 DOC_ZENITH_RATIO_MEDIAN = {"Evkat": 1.11, "Preetham 1999": 3.13}
 DOC_BEST_T = {"Evkat": 2.7, "Preetham 1999": 2.4}
 DOC_LBL_BAND = (-22.9, 29.5)  # Evkat / LBL − 1 at T = 3 over elevations 2°–75°, percent
+# Evkat − Patat et al. 2006 (mag/arcsec², T = 3, 300 DU) over ζ = 95°–105°: (min, max).
+DOC_PATAT = {0.0: (-1.01, 0.93), photometry.PARANAL_ALTITUDE_KM: (0.09, 1.25)}
 
 
 @pytest.fixture(scope="session")
@@ -157,6 +159,8 @@ def test_generated_results_match_a_fresh_run(results):
     fresh = results.headline()
     for key in ("Evkat @T=3", "Preetham 1999 @T=3", "CIE type 12 @T=3", "Evkat @best T"):
         assert fresh[key]["rms_median"] == pytest.approx(saved[key]["rms_median"], abs=0.005)
+    for site in fresh["patat"]:
+        assert fresh["patat"][site]["max_abs"] == pytest.approx(saved["patat"][site]["max_abs"], abs=0.01)
 
 
 # --- Twilight and daylight photometry -----------------------------------------------------
@@ -170,6 +174,32 @@ def test_table_1_within_one_magnitude():
 def test_zenith_brightness_declines_monotonically_through_twilight():
     L = sky.zenith_luminance(np.arange(90.0, 105.01, 0.1))
     assert np.all(np.diff(L) < 0)
+
+
+def test_patat_fit_reproduces_its_published_values():
+    # Patat, Ugolnikov & Postylyakov 2006, Table 1 (V): the fit's values as transcribed.
+    z = np.array([95.0, 96.0, 99.0, 100.0, 102.0, 105.0])
+    np.testing.assert_allclose(photometry.patat_zenith_v(z), [11.84, 13.30, 17.00, 18.005, 19.67, 21.32],
+                               atol=0.005)
+    assert photometry.patat_zenith_v(100.0) == pytest.approx(18.005, abs=1e-9)
+
+
+@pytest.mark.parametrize("bad", [94.9, 105.1, np.nan, [96.0, 110.0]])
+def test_patat_fit_outside_its_range_is_a_one_line_error(bad):
+    with pytest.raises(EvkatError, match="sun_zenith.*95° to 105°") as info:
+        photometry.patat_zenith_v(bad)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("altitude_km", list(DOC_PATAT))
+def test_patat_difference_at_the_papers_defaults(altitude_km):
+    ts, patat, model, diff = photometry.patat_comparison(altitude_km=altitude_km)
+    assert ts[0] == 95.0 and ts[-1] == 105.0
+    np.testing.assert_allclose(model, photometry.zenith_mag(ts, altitude_km=altitude_km))
+    lo, hi = DOC_PATAT[altitude_km]
+    assert diff.min() == pytest.approx(lo, abs=0.15)
+    assert diff.max() == pytest.approx(hi, abs=0.15)
+    assert np.abs(diff).max() == pytest.approx(max(-lo, hi), abs=0.15)
 
 
 def test_lbl_agreement_band_at_T3():
@@ -197,7 +227,7 @@ def test_command_regenerates_everything(clear_sky, tmp_path):
     r = _run("--data", str(clear_sky), "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     names = {p.name for p in tmp_path.iterdir()}
-    assert {"error_maps.png", "twilight.png", "daylight_zenith.png", "tables.md", "results.json"} <= names
+    assert {"error_maps.png", "twilight.png", "twilight_paranal.png", "daylight_zenith.png", "tables.md", "results.json"} <= names
 
 
 def test_command_bad_data_path_is_a_one_line_error(tmp_path):

@@ -25,6 +25,7 @@ class Results:
     colour: list  # per scan: dict of per-direction arrays (comparison.chromaticity_errors)
     table_1: tuple = field(default=())
     lbl_band: tuple = field(default=())
+    patat: dict = field(default_factory=dict)  # "sea level" / "Paranal 2.635 km" → patat_comparison
 
     def headline(self) -> dict:
         """The numbers docs/validation.md quotes and tests pin (plain floats)."""
@@ -37,6 +38,7 @@ class Results:
         ts, pub, model, diff = self.table_1
         h["table_1"] = {f"{t:g}": {"published": float(p), "evkat": round(float(m), 3)}
                         for t, p, m in zip(ts, pub, model)}
+        h["patat"] = {site: patat_summary(*c) for site, c in self.patat.items()}
         z = comparison.lbl_zenith_ratio(self.geometries)
         h["LBL @T=3"] = {"zenith_ratio_median": float(np.median(z)), "zenith_ratio_min": float(z.min()),
                          "zenith_ratio_max": float(z.max())}
@@ -67,6 +69,24 @@ class Results:
         return out
 
 
+def patat_summary(ts, published, model, diff) -> dict:
+    """Evkat − Patat (mag/arcsec²) over 95°–105°: extremes, mean, RMS and whole-degree values."""
+    whole = np.isclose(ts, np.round(ts))
+    return {"min": float(diff.min()), "zenith_at_min": round(float(ts[np.argmin(diff)]), 2),
+            "max": float(diff.max()), "zenith_at_max": round(float(ts[np.argmax(diff)]), 2),
+            "max_abs": float(np.abs(diff).max()), "mean": float(diff.mean()),
+            "rms": float(np.sqrt(np.mean(diff ** 2))),
+            "by_degree": {f"{t:.0f}": {"patat": round(float(p), 3), "evkat": round(float(m), 3)}
+                          for t, p, m in zip(ts[whole], published[whole], model[whole])}}
+
+
+def patat_comparisons() -> dict:
+    """Evkat against the Patat et al. 2006 fit at the paper's defaults, at sea level and at Paranal."""
+    return {"sea level": photometry.patat_comparison(),
+            f"Paranal {photometry.PARANAL_ALTITUDE_KM:g} km":
+                photometry.patat_comparison(altitude_km=photometry.PARANAL_ALTITUDE_KM)}
+
+
 def compute(data=None) -> Results:
     """Run every comparison on the Kider data found from ``data`` (see :func:`kider.find_csv`)."""
     csv = kider.find_csv(data)
@@ -81,4 +101,4 @@ def compute(data=None) -> Results:
         at_best[name] = comparison.evaluate(name, geometries, best[name])
     colour = [comparison.chromaticity_errors(g, astm) for g in geometries]
     return Results(csv, astm, geometries, best, curves, at_default, at_best, colour,
-                   table_1=photometry.table_1_comparison(), lbl_band=photometry.lbl_band())
+                   table_1=photometry.table_1_comparison(), lbl_band=photometry.lbl_band(), patat=patat_comparisons())
