@@ -17,7 +17,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _tables(results) -> str:
     """The per-scan and summary tables of docs/validation/tables.md, as Markdown."""
-    from evkat.validation import kider
+    from evkat.validation import kider, photometry
 
     h = results.headline()
     best = results.best_turbidity
@@ -77,6 +77,21 @@ def _tables(results) -> str:
               "| θs | Table 1, mag/arcsec² | Evkat | difference |", "|---|---|---|---|"]
     for t, pub, m, diff in zip(*results.table_1):
         lines.append(f"| {t:g}° | {pub:g} | {m:.2f} | {diff:+.2f} |")
+    sites = list(results.patat)
+    lines += ["", "## Twilight: the Patat et al. 2006 Paranal V-band fit (T = 3, 300 DU)", "",
+              "Evkat − Patat in mag/arcsec² (positive: Evkat darker); the fit's own RMS scatter is "
+              f"{photometry.PATAT_RMS:g} mag.", "",
+              "| ζ | Patat fit, mag/arcsec² | " + " | ".join(f"Evkat, {s} | difference" for s in sites) + " |",
+              "|---|---|" + "---|---|" * len(sites)]
+    by = {s: h["patat"][s]["by_degree"] for s in sites}
+    for t, row in by[sites[0]].items():
+        cells = " | ".join(f"{by[s][t]['evkat']:.2f} | {by[s][t]['evkat'] - row['patat']:+.2f}" for s in sites)
+        lines.append(f"| {t}° | {row['patat']:.2f} | {cells} |")
+    for s in sites:
+        p = h["patat"][s]
+        lines.append(f"\n{s}: from {p['min']:+.2f} (at {p['zenith_at_min']:g}°) to {p['max']:+.2f} "
+                     f"(at {p['zenith_at_max']:g}°), mean {p['mean']:+.2f}, RMS {p['rms']:.2f} mag "
+                     "(every 0.1°).")
     lb = h["lbl_band_percent"]
     lines += ["", "## Daylight: Evkat / LBL − 1 at T = 3, solar elevations 2°–75°", "",
               f"From {lb['min']:+.1f} % (at {lb['elevation_at_min']:g}°) to {lb['max']:+.1f} % "

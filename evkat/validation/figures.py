@@ -193,6 +193,42 @@ def twilight(results, path: Path):
     plt.close(fig)
 
 
+#: Paranal's dark-sky zenith brightness in V, mag/arcsec² (Patat 2003), for orientation only.
+PARANAL_NIGHT_V = 21.6
+
+
+def twilight_paranal(results, path: Path):
+    """Evkat's zenith brightness against the Patat et al. 2006 Paranal V-band fit, 95°–105°."""
+    plt = _plt()
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True,
+                                  gridspec_kw={"height_ratios": [3, 1.4]})
+    ts, patat = next(iter(results.patat.values()))[:2]
+    ax.fill_between(ts, patat - photometry.PATAT_RMS, patat + photometry.PATAT_RMS, color="0.85",
+                    label=f"Patat et al. 2006 fit ± its RMS scatter {photometry.PATAT_RMS:g} mag")
+    ax.plot(ts, patat, "k-", label="Patat et al. 2006 fit (Paranal, V)")
+    ax.axhline(PARANAL_NIGHT_V, color="0.4", ls=":", lw=1,
+               label=f"Paranal dark night sky, V ≈ {PARANAL_NIGHT_V:g} (Patat 2003)")
+    for (site, (_, _, model, diff)), colour in zip(results.patat.items(), ("C0", "C9")):
+        label = f"Evkat, T = 3, 300 DU, {site}"
+        ax.plot(ts, model, color=colour, label=label)
+        ax2.plot(ts, diff, color=colour, label=site)
+    ax.invert_yaxis()
+    ax.set_ylabel("zenith brightness, mag/arcsec²")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax2.axhspan(-photometry.PATAT_RMS, photometry.PATAT_RMS, color="0.9", zorder=0)
+    ax2.axhline(0, color="k", lw=0.5)
+    ax2.set_ylim(-1.4, 1.4)
+    ax2.set_ylabel("Evkat − Patat, mag\n(+: Evkat darker)")
+    ax2.set_xlabel("Sun zenith distance ζ, degrees")
+    ax2.set_xlim(*photometry.PATAT_ZENITH)
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def daylight_zenith(results, path: Path):
     """Evkat against the LBL and Preetham zenith formulas at T = 3, 2°–75° elevation."""
     plt = _plt()
@@ -250,6 +286,7 @@ ALL = {
     "zenith_over_day.png": zenith_over_day,
     "turbidity.png": turbidity_curves,
     "twilight.png": twilight,
+    "twilight_paranal.png": twilight_paranal,
     "daylight_zenith.png": daylight_zenith,
     "spectral_ratios.png": spectral_ratios,
 }
