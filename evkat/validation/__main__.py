@@ -85,8 +85,8 @@ def _tables(results) -> str:
               "|---|---|" + "---|---|" * len(sites)]
     by = {s: h["patat"][s]["by_degree"] for s in sites}
     for t, row in by[sites[0]].items():
-        cells = " | ".join(f"{by[s][t]['evkat']:.2f} | {by[s][t]['evkat'] - row['patat']:+.2f}" for s in sites)
-        lines.append(f"| {t}° | {row['patat']:.2f} | {cells} |")
+        cells = " | ".join(f"{by[s][t]['evkat']:.2f} | {by[s][t]['difference']:+.2f}" for s in sites)
+        lines.append(f"| {t}° | {row['patat']:.3f} | {cells} |")
     for s in sites:
         p = h["patat"][s]
         lines.append(f"\n{s}: from {p['min']:+.2f} (at {p['zenith_at_min']:g}°) to {p['max']:+.2f} "

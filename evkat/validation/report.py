@@ -76,8 +76,9 @@ def patat_summary(ts, published, model, diff) -> dict:
             "max": float(diff.max()), "zenith_at_max": round(float(ts[np.argmax(diff)]), 2),
             "max_abs": float(np.abs(diff).max()), "mean": float(diff.mean()),
             "rms": float(np.sqrt(np.mean(diff ** 2))),
-            "by_degree": {f"{t:.0f}": {"patat": round(float(p), 3), "evkat": round(float(m), 3)}
-                          for t, p, m in zip(ts[whole], published[whole], model[whole])}}
+            "by_degree": {f"{t:.0f}": {"patat": round(float(p), 3), "evkat": round(float(m), 3),
+                                       "difference": round(float(d), 3)}
+                          for t, p, m, d in zip(ts[whole], published[whole], model[whole], diff[whole])}}
 
 
 def patat_comparisons() -> dict:
