@@ -2,14 +2,15 @@
 Section 3.15.
 
 The physics is :mod:`evkat.sky`: :func:`evkat.sky.scene_terms` once per picture and
-:func:`evkat.sky.row_terms` once per distinct view zenith angle (a panorama row, a fisheye
-radius). Per pixel, the loops here compute cos γ and call :func:`evkat.sky.pixel_F`, the
-model's own per-pixel kernel (which :func:`evkat.sky.pixel_indicatrix` maps over arrays),
-inlined by numba and fused with the tone map, because evaluating it with numpy temporaries is
-ten times slower than the paper's JavaScript budget allows. ``tests/test_render.py`` checks
+:func:`evkat.sky.row_F`, the model's per-row kernel (which :func:`evkat.sky.row_terms` maps
+over arrays), once per distinct view zenith angle (a panorama row, a fisheye radius). Per
+pixel, the loops here compute cos γ and call :func:`evkat.sky.pixel_F`, the model's own
+per-pixel kernel (which :func:`evkat.sky.pixel_indicatrix` maps over arrays), inlined by numba
+and fused with the tone map, because evaluating it with numpy temporaries is ten times slower
+than the paper's JavaScript budget allows. ``tests/test_render.py`` checks
 that the float pictures equal :func:`evkat.sky.indicatrix` in the same directions to 1e-12
-relative. (numba's cache does not notice a change to ``sky.pixel_F`` alone: after editing it,
-touch this file or clear ``__pycache__``.)
+relative. (numba's cache does not notice a change to ``sky.pixel_F`` or ``sky.row_F`` alone: after
+editing one, touch this file or clear ``__pycache__``.)
 
 Orientation
 -----------
