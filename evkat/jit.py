@@ -30,13 +30,28 @@ that importing a module compiles and loads nothing a command does not use.
 
 :func:`target_ready` sets numba's CPU target up before Evkat's first kernel is built, without
 the scipy import numba makes there only to probe for BLAS (see its text).
+
+**Kernels compiled at install time.** Compiling every kernel `evkat tonight` uses costs 7–10 s of
+CPU, which a user's first run would pay. A wheel built by ``pip install .`` therefore runs the
+main commands once at build time (``_build/evkat_build.py``) and carries the cache folder they
+filled, read-only, in ``evkat/_kernels/numba-<hash>/`` with a manifest of the numba and numpy it
+was compiled with (:func:`ship`). These are files of the wheel, listed in its RECORD, so ``pip
+uninstall`` removes them, and nothing is ever written there at run time. When a process first
+opens the user cache folder, the shipped entries it lacks are copied into it (:func:`seed`; a few
+milliseconds, once), and numba loads them from there as if it had compiled them. Each entry is
+still checked by numba as its own are: the numba version, the CPU (its name and features: a
+wheel built on another kind of machine is recompiled on the first run) and the function's
+bytecode; the source stamps are the files' hashes, so they match wherever the package is
+installed. A manifest of another numba or numpy is not copied at all.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import json
 import os
+import shutil
 import sys
 import tempfile
 import threading
@@ -109,8 +124,92 @@ class KernelCacheLocator(_CacheLocator):
                 self.ensure_cache_path()
             except OSError:
                 continue
+            if path not in _SEEDED:
+                _SEEDED.add(path)
+                seed(path)
             return self
         return None
+
+
+#: The folder of the package that carries the kernels compiled when its wheel was built.
+SHIPPED = "_kernels"
+_MANIFEST = "manifest.json"
+
+
+def _toolchain() -> dict:
+    """What a shipped kernel must have been compiled with, besides what numba checks itself."""
+    import numba
+    import numpy
+
+    return {"numba": numba.__version__, "numpy": numpy.__version__,
+            "python": f"{sys.version_info[0]}.{sys.version_info[1]}"}
+
+
+def ship(cache: Path, package: Path = _PACKAGE) -> Path:
+    """Put the compiled kernels of the cache folder ``cache`` (a ``numba-<hash>`` folder filled
+    by running this package's commands) into ``package/_kernels/``, replacing what was there,
+    with a manifest of the toolchain (:func:`_toolchain`); for the wheel build only. Returns
+    the folder written. A cache folder of other sources than ``package``'s is an error."""
+    cache = Path(cache)
+    if cache.name != f"numba-{sources_hash(package)}":
+        raise ValueError(f"{cache} holds the kernels of other sources than {package}")
+    root = package / SHIPPED
+    shutil.rmtree(root, ignore_errors=True)
+    target = root / cache.name
+    target.mkdir(parents=True)
+    for f in sorted(cache.iterdir()):
+        if f.suffix in (".nbi", ".nbc"):
+            shutil.copyfile(f, target / f.name)
+    (target / _MANIFEST).write_text(json.dumps(_toolchain(), sort_keys=True))
+    return target
+
+
+def seed(folder: Path, package: Path = _PACKAGE) -> int:
+    """Copy into the cache folder ``folder`` the functions' entries that the package's shipped
+    kernels have and it lacks (:data:`SHIPPED`; see the module's text), each data file before
+    its index, each through a temporary name and a rename, so that another process never reads
+    half a file. A function that already has an index in ``folder`` (compiled or seeded
+    before) is left as it is. Nothing is copied when no kernels were shipped for these sources
+    or they were compiled with another numba or numpy. Returns the number of functions
+    seeded; a folder that cannot be written is left to numba (it compiles, as without them)."""
+    folder = Path(folder)
+    shipped = package / SHIPPED / folder.name
+    try:
+        manifest = json.loads((shipped / _MANIFEST).read_text())
+    except (OSError, ValueError):
+        return 0
+    if manifest != _toolchain():
+        return 0
+    try:
+        names = os.listdir(shipped)
+        have = set(os.listdir(folder))
+    except OSError:
+        return 0
+    seeded = 0
+    for index in sorted(n for n in names if n.endswith(".nbi") and n not in have):
+        base = index[:-len(".nbi")]
+        try:
+            for name in sorted(n for n in names if n.startswith(base + ".") and n.endswith(".nbc")):
+                _copy_atomically(shipped / name, folder / name)
+            _copy_atomically(shipped / index, folder / index)
+        except OSError:
+            return seeded
+        seeded += 1
+    return seeded
+
+
+def _copy_atomically(source: Path, target: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".seed-", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as out, open(source, "rb") as src:
+            shutil.copyfileobj(src, out)
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
 
 
 def lazy(decorator):
@@ -190,6 +289,7 @@ def _no_blas():
 
 _PACKAGE_PREFIX = os.path.realpath(_PACKAGE) + os.sep
 _FOLDER: list[Path] = []
+_SEEDED: set[Path] = set()
 
 
 @functools.lru_cache(maxsize=None)

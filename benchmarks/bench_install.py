@@ -1,0 +1,75 @@
+"""A first `evkat tonight` after `pip install .`: the wheel's shipped kernels at work.
+
+    python benchmarks/bench_install.py [--runs N]
+
+Installs this checkout into a scratch virtual environment exactly as a user's ``pip install
+.`` does (the wheel's build compiles the kernels: ``_build/evkat_build.py``; the packages come
+from the registry or pip's cache), then runs ``evkat tonight`` from another folder, each time
+as a first run (an empty ``EVKAT_CACHE_DIR``) followed by a later run (the same folder). Prints the build time and
+the wall and CPU seconds of each run (the CPU of the child process, user + system), and how
+many compiled entries numba saved during each (0: nothing compiled). ``EVKAT_SHIP_KERNELS=0``
+set for this script builds the wheel without kernels, for comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def child_run(cmd, env, cwd):
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    run = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if run.returncode:
+        raise SystemExit(run.stderr)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, (run.stdout + run.stderr).count("[cache] data saved")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=3, help="first + later run pairs")
+    args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    with tempfile.TemporaryDirectory(prefix="evkat-bench-install-") as scratch:
+        scratch = Path(scratch)
+        venv = scratch / "venv"
+        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+        py = venv / "bin" / "python"
+        t = time.perf_counter()
+        subprocess.run([str(py), "-m", "pip", "install", "-q", str(REPO)], check=True, cwd=scratch)
+        print(f"pip install . (dependencies from pip's cache, the wheel built with its kernels): "
+              f"{time.perf_counter() - t:.1f} s wall")
+        shipped = list((venv / "lib").glob("python*/site-packages/evkat/_kernels/*/*.nbi"))
+        print(f"shipped compiled functions: {len(shipped)}")
+        work = scratch / "work"
+        work.mkdir()
+        cmd = [str(venv / "bin" / "evkat"), "tonight"]
+        rows = {"first": [], "later": []}
+        for i in range(args.runs):
+            env = dict(os.environ, EVKAT_CACHE_DIR=str(scratch / f"cache-{i}"),
+                       NUMBA_DEBUG_CACHE="1")
+            env.pop("PYTHONPATH", None)
+            for kind in ("first", "later"):
+                rows[kind].append(child_run(cmd, env, work))
+        for kind, runs in rows.items():
+            walls, cpus, saved = zip(*runs)
+            print(f"{kind:5s} run of `evkat tonight`: wall {' / '.join(f'{w:.2f}' for w in walls)} s "
+                  f"(median {statistics.median(walls):.2f}), CPU {' / '.join(f'{c:.2f}' for c in cpus)} s "
+                  f"(median {statistics.median(cpus):.2f}); entries compiled {list(saved)}")
+
+
+if __name__ == "__main__":
+    main()
