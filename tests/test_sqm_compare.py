@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import evkat
 from evkat import cli
 from evkat.devices.sqm import read_log
 from evkat.devices.sqm.clear import clear_mask, smooth_mask
@@ -256,6 +257,20 @@ def test_annotate_parquet_is_compare_for_every_file(tmp_path, pq):
     table = pq.read_table(out)
     assert table.column_names == ["file", *comparison.COLUMNS]
     _same_as_compare(table, [NIGHT, SHORT])
+    # The file says how it was predicted: the default model, no place or darkness given.
+    meta = {k.decode(): v.decode() for k, v in pq.read_schema(out).metadata.items()
+            if k.startswith(b"evkat.")}
+    assert meta == {"evkat.software": f"evkat {evkat.__version__}", "evkat.model": "measured"}
+
+
+def test_annotate_parquet_records_the_model_place_and_darkness(tmp_path, pq):
+    out = tmp_path / "a.parquet"
+    assert cli.main(["sqm", "annotate", str(SHORT), "--out", str(out), "--model", "paper",
+                     "--lat", "51.9", "--lon", "-8.5", "--alt", "20", "--sqm", "20.4",
+                     "--quiet"]) == 0
+    meta = {k.decode(): v.decode() for k, v in pq.read_schema(out).metadata.items()}
+    assert (meta["evkat.model"], meta["evkat.latitude"], meta["evkat.longitude"],
+            meta["evkat.height_m"], meta["evkat.sqm"]) == ("paper", "51.9", "-8.5", "20", "20.4")
 
 
 def test_annotate_csv_from_a_folder(tmp_path, pq):

@@ -63,10 +63,13 @@ def test_label_image_writes_white_text_and_keeps_the_size():
 
 
 def test_gif_has_every_frame_at_the_frame_rate(tmp_path):
-    path = tl.write_video(tmp_path / "a.gif", iter(_frames()), fps=4)
+    path = tl.write_video(tmp_path / "a.gif", iter(_frames()), fps=4,
+                          metadata={"model": "paper", "turbidity": 2.5, "site": "Ondřejov"})
     with Image.open(path) as im:
         assert im.n_frames == 6 and im.size == (90, 60)
         assert im.info["duration"] == 250 and im.info["loop"] == 0
+        # Pillow reads the comment extension back (the description, UTF-8).
+        assert im.info["comment"].decode() == "model=paper; turbidity=2.5; site=Ondřejov"
         im.seek(5)
         assert np.asarray(im.convert("RGB"))[0, 0, 0] == 180
     assert [p.name for p in tmp_path.iterdir()] == ["a.gif"]
@@ -84,6 +87,17 @@ def test_mp4_has_every_frame(tmp_path):
     assert fields["codec_name"] == "h264" and fields["nb_read_frames"] == "7"
     assert (fields["width"], fields["height"]) == ("92", "62")  # padded to even sides
     assert fields["r_frame_rate"] == "7/1"
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None or shutil.which("ffprobe") is None,
+                    reason="ffmpeg is not installed")
+def test_mp4_records_its_description(tmp_path):
+    path = tl.write_video(tmp_path / "a.mp4", _frames(2), fps=2,
+                          metadata={"model": "measured", "ozone_du": 341.0})
+    tags = subprocess.run(["ffprobe", "-v", "error", "-show_entries", "format_tags=comment",
+                           "-of", "default=nw=1:nk=1", str(path)],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    assert tags == "model=measured; ozone_du=341"
 
 
 def test_mp4_without_ffmpeg_is_a_clear_error(tmp_path, monkeypatch):
@@ -257,8 +271,13 @@ def test_cli_gif_from_sunset_to_civil_dusk(tmp_path, greenwich_night, model):
         for i in range(im.n_frames):
             im.seek(i)
             means.append(np.asarray(im.convert("RGB"))[40:, :, :].mean())
+        comment = dict(kv.split("=", 1) for kv in im.info["comment"].decode().split("; "))
     # The sky darkens from sunset to civil dusk, frame by frame.
     assert all(b < a for a, b in zip(means, means[1:])), means
+    # The video says what drew it: the model (the predictions' default without --model).
+    assert comment["model"] == ("paper" if model else "measured")
+    assert comment["site"] == "Royal Observatory Greenwich" and comment["step"] == "5min"
+    assert comment["start"] == n.sunset.isoformat(timespec="seconds")  # the first frame's
     assert [p.name for p in tmp_path.iterdir()] == ["dusk.gif"]
 
 

@@ -74,7 +74,17 @@ def run(args) -> int:
         center_azimuth=args.azimuth, turbidity=air.turbidity, ozone_du=air.ozone_du,
         altitude_km=air.altitude_km, clock=args.clock, sqm=dark.sqm, display=args.display,
         labels=args.labels, model=args.model)
-    tl.write_video(out, tl.with_progress(frames, len(times)), fps=args.fps)
+    from .. import __version__
+
+    recorded = {"software": f"evkat {__version__}", "model": args.model, "site": site.name,
+                "latitude": site.latitude, "longitude": site.longitude,
+                "start": times[0].isoformat(timespec="seconds"),
+                "end": times[-1].isoformat(timespec="seconds"), "step": args.step,
+                "view": args.view, "turbidity": float(air.turbidity),
+                "ozone_du": float(air.ozone_du), "altitude_km": float(air.altitude_km)}
+    if dark.sqm is not None:
+        recorded["sqm"] = float(dark.sqm)
+    tl.write_video(out, tl.with_progress(frames, len(times)), fps=args.fps, metadata=recorded)
     print(f"{out}: {len(times)} frames, {times[0]:%H:%M} to {times[-1]:%H:%M %Z} every "
           f"{args.step}", file=sys.stdout)
     return 0

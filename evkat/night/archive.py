@@ -132,11 +132,13 @@ def _table(columns):
 
 
 class _Writer:
-    """Parquet (``.parquet``) or CSV (anything else) written table by table."""
+    """Parquet (``.parquet``) or CSV (anything else) written table by table; ``metadata``
+    (str → str) goes into the Parquet schema's key-value metadata (CSV has no place for it)."""
 
-    def __init__(self, path, parquet: bool):
+    def __init__(self, path, parquet: bool, metadata=None):
         self.path = Path(path)
         self.parquet = parquet
+        self.metadata = dict(metadata or {})
         self._w = None
 
     def write(self, columns) -> None:
@@ -148,7 +150,8 @@ class _Writer:
                 # Dictionary encoding for the file names only: pyarrow tries it on every
                 # column by default, and on the measured floats it costs 4/5 of the writing
                 # (0.15 against 0.03 CPU s a 280 000-reading batch) for a larger file.
-                self._w = pq.ParquetWriter(self.path, t.schema, use_dictionary=["file"])
+                self._w = pq.ParquetWriter(self.path, t.schema.with_metadata(self.metadata),
+                                           use_dictionary=["file"])
             else:
                 import pyarrow.csv as pc
 
@@ -191,7 +194,8 @@ def annotate(paths, out, *, place=(None, None, None), sqm=None, bortle=None, sch
     bar = tqdm(total=len(logs), unit="file", disable=not progress, desc="annotate")
     # Written beside ``out`` and renamed at the end: an interrupted job leaves no half file.
     with _files.atomic_path(out) as tmp:
-        writer = _Writer(tmp, parquet=Path(out).suffix.lower() in (".parquet", ".pq"))
+        writer = _Writer(tmp, parquet=Path(out).suffix.lower() in (".parquet", ".pq"),
+                         metadata=recorded(model, place, sqm, bortle))
         try:
             for result in _results(tasks, scheduler, workers):
                 for name, n, first in result["bad"]:
@@ -205,6 +209,22 @@ def annotate(paths, out, *, place=(None, None, None), sqm=None, bortle=None, sch
             writer.close()
             bar.close()
     return done
+
+
+def recorded(model, place, sqm, bortle) -> dict:
+    """What a Parquet file of :func:`annotate` records of how its predictions were made
+    (schema metadata, keys ``evkat.*``): the software, the sky model, the place and darkness
+    given for every log (absent: each log's header's, no artificial light)."""
+    from .. import __version__
+
+    out = {"evkat.software": f"evkat {__version__}", "evkat.model": model}
+    for key, value in zip(("latitude", "longitude", "height_m"), place):
+        if value is not None:
+            out[f"evkat.{key}"] = f"{float(value):.10g}"
+    for key, value in (("sqm", sqm), ("bortle", bortle)):
+        if value is not None:
+            out[f"evkat.{key}"] = f"{float(value):.10g}"
+    return out
 
 
 def _results(tasks, scheduler, workers):

@@ -254,21 +254,32 @@ def check_frame_size(path, width: int, height: int) -> None:
                          f"{GIF_MAX_SIDE} px a side (or write an .mp4)")
 
 
-def write_video(path, frames, *, fps: float = 10.0) -> Path:
+def write_video(path, frames, *, fps: float = 10.0, metadata=None) -> Path:
     """Encode ``frames`` (an iterable of equal-sized uint8 H×W×3 arrays) to ``path``: an
-    animated GIF through Pillow or an H.264 MP4 through ffmpeg, by extension."""
+    animated GIF through Pillow or an H.264 MP4 through ffmpeg, by extension. ``metadata``
+    (a dict, e.g. the sky model and the site) is recorded in the file as one line of
+    ``key=value`` pairs (:func:`describe`): the GIF's comment extension, the MP4's ``comment``
+    tag (``ffprobe -show_entries format_tags=comment``)."""
     path = check_video_path(path)
     if not fps > 0:
         raise EvkatError(f"fps {fps} is not positive; allowed: frames per second > 0",
                          parameter="fps")
     first, rest = _first(frames)
     check_frame_size(path, first.shape[1], first.shape[0])
+    comment = describe(metadata)
     with files.atomic_path(path) as tmp:
         if path.suffix.lower() == ".gif":
-            _write_gif(tmp, first, rest, fps)
+            _write_gif(tmp, first, rest, fps, comment)
         else:
-            _write_mp4(tmp, first, rest, fps, target=path)
+            _write_mp4(tmp, first, rest, fps, comment, target=path)
     return path
+
+
+def describe(metadata) -> str:
+    """``metadata`` as one line, ``key=value`` pairs joined by ``"; "`` (floats to 10
+    significant digits), as a video records it; "" for none."""
+    return "; ".join(f"{k}={v:.10g}" if isinstance(v, float) else f"{k}={v}"
+                     for k, v in (metadata or {}).items())
 
 
 def _first(frames):
@@ -286,7 +297,7 @@ def _same_size(frame, shape):
                          f"{shape[1]}×{shape[0]} px; allowed: frames of one size")
 
 
-def _write_gif(tmp, first, rest, fps):
+def _write_gif(tmp, first, rest, fps, comment=""):
     """Write the GIF frame by frame with Pillow's GIF encoder (``getheader``/``getdata``).
 
     ``Image.save(save_all=True, append_images=...)`` keeps every frame in memory until the last
@@ -313,8 +324,10 @@ def _write_gif(tmp, first, rest, fps):
             rgb = np.asarray(im.convert("RGB"))
             if shown is None:
                 # The first frame's palette is the global colour table; loop=0: forever.
-                header, _ = GifImagePlugin.getheader(im, info={"loop": 0, "duration": duration,
-                                                               "optimize": False})
+                info = {"loop": 0, "duration": duration, "optimize": False}
+                if comment:
+                    info["comment"] = comment.encode("utf-8")
+                header, _ = GifImagePlugin.getheader(im, info=info)
                 fp.writelines(header)
                 chunks = GifImagePlugin.getdata(im, duration=duration)
             else:
@@ -333,13 +346,14 @@ def _write_gif(tmp, first, rest, fps):
         fp.write(b";")  # the GIF trailer
 
 
-def _write_mp4(tmp, first, rest, fps, *, target):
+def _write_mp4(tmp, first, rest, fps, comment="", *, target):
     h, w = first.shape[:2]
     # H.264 in yuv420p needs even sides; pad the odd row/column rather than scale.
     cmd = [shutil.which("ffmpeg"), "-loglevel", "error", "-y", "-f", "rawvideo",
            "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-",
            "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p",
-           "-movflags", "+faststart", "-f", "mp4", str(tmp)]
+           "-movflags", "+faststart", *(("-metadata", f"comment={comment}") if comment else ()),
+           "-f", "mp4", str(tmp)]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         for frame in _chain(first, rest):
