@@ -63,7 +63,8 @@ class ZenithPrediction:
 
 def zenith_prediction(times, latitude, longitude=None, height_m=None, *, sqm=None, bortle=None,
                       turbidity=3.0, ozone_du=None, altitude_km=None, model=PREDICTION_MODEL,
-                      moon_model="paper", atmosphere=None, fov_deg=None) -> ZenithPrediction:
+                      moon_model="paper", atmosphere=None, fov_deg=None,
+                      params=None) -> ZenithPrediction:
     """The zenith's brightness at ``times`` from a place, Sun, Moon, natural glow and
     artificial light together.
 
@@ -88,6 +89,8 @@ def zenith_prediction(times, latitude, longitude=None, height_m=None, *, sqm=Non
     fov_deg : a zenith meter's field of view, degrees (full width at half maximum of its
         angular response; an SQM-L's is ~20°): the sky's luminance is averaged over that beam
         (:func:`beam_directions`). None: the zenith's own luminance (a pencil beam).
+    params : the measured mode's coefficients (:class:`evkat.sky.measured.MeasuredSky`);
+        default the shipped ones (a study's held-out fit passes its own).
     """
     from .. import sky
     from ..sky.measured import OZONE_SOURCE, check_model
@@ -101,7 +104,7 @@ def zenith_prediction(times, latitude, longitude=None, height_m=None, *, sqm=Non
     if altitude_km is None:
         altitude_km = np.maximum(h, 0.0) / 1000.0
     air = dict(model=model, moon_model=moon_model, altitude_km=altitude_km, turbidity=turbidity,
-               atmosphere=sky.EARTH if atmosphere is None else atmosphere)
+               atmosphere=sky.EARTH if atmosphere is None else atmosphere, params=params)
     parts = zenith_sky(sun.zenith, sun.azimuth, moon.zenith, moon.azimuth, moon.magnitude,
                        ozone_du=ozone_du, sqm=sqm, bortle=bortle, **air)
     gains = (1.0, 1.0, 1.0, 1.0) if fov_deg is None else beam_gains(

@@ -294,30 +294,23 @@ def cork_whole_night(r, fit, points):
     out night by night: each night's readings from the mode with twilight rates fitted without
     that night (:func:`fit_twilight` on ``points`` less the night; the Kider coefficients of
     ``fit`` never saw Cork), alone and with the night's held-out site SQM (as the paper mode's
-    column). The Sun, the Moon and the sky as :func:`evkat.night.prediction.zenith_prediction`
-    computes them for ``model="measured"`` (the SBUV ozone of the place and date, the site's
-    80 m), with the night's coefficients: {column name: mag/arcsec² per reading}."""
-    from evkat.astro.moon import moon_position
-    from evkat.astro.position import ecliptic_longitude, ozone_du, sun_position
-    from evkat.sky.glow import night_sky
+    column): :func:`evkat.night.prediction.zenith_prediction` with ``model="measured"`` and the
+    night's coefficients (the SBUV ozone of the place and date, the site's 80 m).
+    {column name: mag/arcsec² per reading}."""
+    from evkat.night.prediction import zenith_prediction
     from evkat.validation import moon as cork
 
     times = (r.seconds * 1e9).astype("int64").astype("datetime64[ns]")
     place = (cork.SITE["latitude"], cork.SITE["longitude"], cork.SITE["height_m"])
-    sun, moon = sun_position(times, *place), moon_position(times, *place)
-    du = ozone_du(place[0], ecliptic_longitude(times), source=msky.OZONE_SOURCE["measured"])
     alone, site = np.full(r.seconds.shape, np.nan), np.full(r.seconds.shape, np.nan)
     for k in np.unique(r.night):
         sel = r.night == k
         params = fit.replace(twilight=fit_twilight(points, points.night != k))
-        sky = dict(model="measured", params=params, ozone_du=du[sel],
-                   altitude_km=place[2] / 1000.0)
-        args = (0.0, 0.0, sun.zenith[sel], sun.azimuth[sel], moon.zenith[sel], moon.azimuth[sel],
-                moon.magnitude[sel])
-        alone[sel] = night_sky(*args, **sky).mag
+        alone[sel] = zenith_prediction(times[sel], *place, model="measured", params=params).mag
         sqm = r.held_out_sqm[sel][0]
         if np.isfinite(sqm):
-            site[sel] = night_sky(*args, sqm=min(sqm, 22.5), **sky).mag
+            site[sel] = zenith_prediction(times[sel], *place, model="measured", params=params,
+                                          sqm=min(sqm, 22.5)).mag
     return {CORK_MEASURED: alone, CORK_MEASURED_SITE: site}
 
 
