@@ -344,10 +344,11 @@ def tt_to_utc_datetimes(tt1, tt2):
 # The slowly varying part: apparent geocentric places at nodes
 
 
-def celestial_to_intermediate(tt1, tt2, nutation=None):
+def celestial_to_intermediate(tt1, tt2):
     """The GCRS → CIRS rotation matrices (n, 3, 3) at TT dates: ERFA's ``c2i00b`` (IAU 2000
-    precession with the frame bias, the 77-term IAU 2000B nutation), or, given ``nutation``
-    (Δψ, Δε) from ``erfa.nut00b``, the same built from it (what ``c2i00b`` does inside).
+    precession with the frame bias, the 77-term IAU 2000B nutation). :func:`_sun_nodes`, which
+    needs the nutation and the precession-nutation matrix too, builds the same matrix from
+    ``erfa.nut00b`` and ``erfa.pn00`` (what ``c2i00b`` does inside; tests/test_position.py).
 
     Why 2000B and not 2006/2000A (``c2i06a``): it is a twelfth of the cost (4 µs against
     51 µs a date), and the two matrices differ by at most 3.1 mas over 1900–2099 (1.3 mas
@@ -355,10 +356,7 @@ def celestial_to_intermediate(tt1, tt2, nutation=None):
     the Moon's places are good to (tests/test_position.py, tests/test_moon.py). The Sun's and
     the Moon's places (:mod:`evkat.astro.moon`) go through this one matrix.
     """
-    if nutation is None:
-        return erfa.c2i00b(tt1, tt2)
-    rbpn = erfa.pn00(tt1, tt2, *nutation)[-1]
-    return erfa.c2ibpn(tt1, tt2, rbpn)
+    return erfa.c2i00b(tt1, tt2)
 
 
 def _sun_nodes(tt1, tt2):
