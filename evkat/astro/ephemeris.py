@@ -40,14 +40,14 @@ from . import events
 from ..errors import EvkatError
 from .moon import moon_cirs, illuminated_fraction, phase_angle
 from .search import crossings, profile
-from .position import NodeSeries, sun_cirs, topocentric, tt_to_utc_datetimes, tt_ut1, utc_jd
+from .position import (SUN_NODE_DAYS, NodeSeries, sun_cirs, topocentric, tt_to_utc_datetimes,
+                       tt_ut1, utc_jd)
 from .sites import Site, as_site
 
 _RAD = np.pi / 180.0
 _MOON_RADIUS_AU = 1737.4e3 / erfa.DAU
 _REFRACTION_DEG = 34.0 / 60.0
 _STEP_DAYS = 10.0 / 1440.0
-_SUN_NODE_DAYS = 0.5
 _MOON_NODE_DAYS = 1.0 / 8.0
 
 # The events and their levels are listed once, in evkat.astro.events.
@@ -159,7 +159,7 @@ class _Window:
         self.dut0, self.dut_rate = float(d[0]), float((d[1] - d[0]) / self.length)
         self.site = site
         tt_a, tt_b = _NODE + self.tt0 - 0.1, _NODE + self.tt0 + self.length + 0.1
-        self.sun = NodeSeries(sun_cirs, tt_a, tt_b, _SUN_NODE_DAYS)
+        self.sun = NodeSeries(sun_cirs, tt_a, tt_b, SUN_NODE_DAYS)  # the Sun's places' own spacing
         self._moon = None
         self._range = (tt_a, tt_b)
 

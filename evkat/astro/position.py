@@ -40,7 +40,7 @@ _C_AU_DAY = erfa.DC  # speed of light, AU per day
 #: Node spacing (days) for the slowly varying apparent place of the Sun (the cubic's error,
 #: measured at 200 000 random dates of 1900–2099: 0.011″ in direction and 0.016″ in ecliptic
 #: longitude; 0.0007″ and 0.001″ at 1 day, for twice the nodes and their Earth ephemeris).
-_SUN_NODE_DAYS = 2.0
+SUN_NODE_DAYS = 2.0
 _NODE_EPOCH = 2451545.0  # J2000, an exact origin for the node grid
 
 
@@ -396,8 +396,8 @@ def sun_cirs(tt1, tt2):
 def sun_track(tt1, tt2):
     """The Sun's apparent geocentric CIRS position (AU, (n, 3)) and true ecliptic longitude
     of date (degrees 0…360, (n,)) at TT dates, both interpolated from one set of nodes
-    :data:`_SUN_NODE_DAYS` apart (:func:`interpolate_nodes`)."""
-    v = interpolate_nodes(_sun_nodes, tt1, tt2, _SUN_NODE_DAYS)
+    :data:`SUN_NODE_DAYS` apart (:func:`interpolate_nodes`)."""
+    v = interpolate_nodes(_sun_nodes, tt1, tt2, SUN_NODE_DAYS)
     return v[:, :3], np.mod(np.arctan2(v[:, 4], v[:, 3]) / _RAD, 360.0)
 
 
