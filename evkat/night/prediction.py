@@ -22,7 +22,7 @@ from numba import njit
 from .. import jit  # noqa: F401 - numba's cache in Evkat's folder (evkat.jit), before any kernel
 
 from ..astro.moon import sun_and_moon
-from ..astro.position import ozone_du as ozone_estimate
+from ..astro.position import lagrange_weights, ozone_du as ozone_estimate
 from ..astro.sites import place
 from ..sky import luminance_to_mag
 from ..sky.glow import night_sky
@@ -158,7 +158,6 @@ def zenith_sky(sun_zenith, sun_azimuth, moon_zenith, moon_azimuth, moon_magnitud
     models: within 0.001 mag; 0.0004 mag is typical of the worst). Otherwise, and for the K&S
     moonlight, :func:`evkat.sky.glow.night_sky` moment by moment. ``air``: its model and air.
     """
-    from ..astro.position import lagrange_weights
     from ..sky.glow import NightSky
 
     zs, zm = np.asarray(sun_zenith, float), np.asarray(moon_zenith, float)
@@ -192,8 +191,8 @@ def zenith_sky(sun_zenith, sun_azimuth, moon_zenith, moon_azimuth, moon_magnitud
             for k in ("sun", "moon")}
 
     def interpolate(k, z, o, cos_dphi, ozone_taps=None):  # the tables at (θ, ozone, cos Δφ)
-        wz, iz = _taps(z, angle, lagrange_weights)
-        wo, io = _taps(o, ozone, lagrange_weights) if ozone_taps is None else ozone_taps
+        wz, iz = _taps(z, angle)
+        wo, io = _taps(o, ozone) if ozone_taps is None else ozone_taps
         return _log_bicubic(logs[k], wz, iz[:, 0], wo, io[:, 0],
                             np.broadcast_to(np.asarray(cos_dphi, float), z.shape))
 
@@ -219,7 +218,7 @@ def zenith_sky(sun_zenith, sun_azimuth, moon_zenith, moon_azimuth, moon_magnitud
     co = cell(oz, ozone)
     redo = bad["sun"][cell(zs, angle), co] | bad["moon"][cell(zm, angle), co]
     rad = np.pi / 180.0
-    wo, io = taps = _taps(oz, ozone, lagrange_weights)
+    wo, io = taps = _taps(oz, ozone)
     sun = interpolate("sun", zs, oz, np.cos(np.asarray(sun_azimuth, float) * rad), taps)
     moon = interpolate("moon", zm, oz, np.cos(np.asarray(moon_azimuth, float) * rad), taps) * 10.0 ** (
         -0.4 * (V - _TABLE_MOON_MAG))
@@ -262,12 +261,12 @@ def _log_bicubic(logs, wz, kz, wo, ko, cos_dphi):
     return out
 
 
-def _taps(x, nodes, weights):
+def _taps(x, nodes):
     """(weights (n, 4), node indices (n, 4)) of a 4-point Lagrange interpolation at ``x`` on
     the uniform ``nodes`` (the edge cells extrapolate from their nearest four)."""
     f = (x - nodes[0]) / (nodes[1] - nodes[0])
     k = np.clip(np.floor(f).astype(np.int64), 1, nodes.size - 3)
-    return weights(f - k), k[:, None] + np.arange(-1, 3)
+    return lagrange_weights(f - k), k[:, None] + np.arange(-1, 3)
 
 
 #: The Sun's and Moon's zenith-angle step of :func:`beam_gains`' tables, degrees.
