@@ -272,7 +272,7 @@ def test_sunlight_plus_floor_is_the_mode():
 @pytest.mark.parametrize("ts,H", [(35.0, 0.0), (80.0, 1.2), (95.0, 2.635), (101.0, 0.0)])
 def test_picture_terms_give_the_mode(ts, H):
     """What a renderer draws from the paper's F and the picture terms is the mode's indicatrix
-    (the lobe a polynomial with a polynomial arccos: to 1e-6; an 8-bit step is 4e-3)."""
+    (the lobe a polynomial: to 1e-6; an 8-bit step is 4e-3)."""
     tv = np.array([0.0, 10.0, 45.0, 80.0, 89.9])
     dphi = np.array([0.0, 5.0, 30.0, 90.0, 150.0, 180.0])[:, None]
     t = msky.picture_terms(ts, tv, altitude_km=H)
@@ -344,12 +344,13 @@ def test_render_unknown_model_is_one_clear_error():
 
 @pytest.mark.parametrize("lobe", [msky.MEASURED.lobe, (0.0, 0.0, 0.0), (-0.3, 1.0, 0.5)])
 def test_the_pictures_lobe_polynomial_is_the_formula(lobe):
-    """The renderer's lobe (a degree-16 polynomial in γ, γ by Abramowitz & Stegun 4.4.46) is the
-    formula exp ℓ(γ′) with math.acos and math.exp to 1e-7 at every angle, the inner 15° and
-    both ends included."""
+    """The renderer's lobe (two degree-12 polynomials in w = √(1 − |cos γ′|), w in float32) is
+    the formula exp ℓ(γ′) with math.acos and math.exp to 1e-7 at every angle, the inner 15°,
+    both ends and both sides of γ = 90° (where the halves meet) included."""
     b, c, d = lobe
     poly = msky.lobe_polynomial(b, c, d)
-    x = np.r_[np.cos(np.radians(np.linspace(0.0, 180.0, 3601))), -1.0, 1.0, msky.LOBE_INNER_COS]
+    x = np.r_[np.cos(np.radians(np.linspace(0.0, 180.0, 3601))), -1.0, 1.0, msky.LOBE_INNER_COS,
+              np.linspace(-1e-6, 1e-6, 21), np.nextafter(0.0, -1.0)]
     got = np.array([msky.lobe_factor(poly, v) for v in x])
     want = np.exp([msky._lobe_exponent(v, b, c, d) for v in x])
     np.testing.assert_allclose(got, want, rtol=1e-7)

@@ -49,7 +49,7 @@ from .. import sky
 from ..errors import EvkatError
 from . import display as _display
 from . import objects as _objects
-from ..sky.measured import LOBE_DEGREE, lobe_factor as _lobe_factor
+from ..sky.measured import LOBE_TERMS, lobe_factor as _lobe_factor
 
 #: Tone maps of Section 3.15 and their default brightness B.
 TONES = {"linear": 150.0, "srgb": 150.0, "reinhard": 300.0, "soft": 300.0}
@@ -662,7 +662,7 @@ class _Light(NamedTuple):
 _ONE, _ZERO = np.ones((1, 3)), np.zeros((1, 3))
 #: The loops' lobe polynomial outside the measured mode (never read): the same type as the
 #: measured mode's (sky.measured.lobe_polynomial), so that both modes run one compiled loop.
-_NO_LOBE = (0.0,) * (LOBE_DEGREE + 1)
+_NO_LOBE = (0.0,) * LOBE_TERMS
 
 
 def _light(scene, rows, gain=_ONE, lobe=False):

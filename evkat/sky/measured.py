@@ -351,9 +351,11 @@ def moonlight_channels(moon_zenith, view_zenith, delta_azimuth, moon_magnitude, 
 # For pictures: the mode as per-row and per-picture terms on top of the paper's F
 
 
-#: Degree of the lobe's polynomial in γ (:func:`lobe_polynomial`).
-LOBE_DEGREE = 16  # lobe_factor's Horner steps are written out for exactly this degree
-#: Largest relative error allowed of that polynomial against the formula (checked when made).
+#: Degree of each of the lobe's two polynomials in w = √(1 − |cos γ′|) (:func:`lobe_polynomial`).
+LOBE_DEGREE = 12  # lobe_factor's Horner steps are written out for exactly this degree
+#: Length of :attr:`PictureTerms.lobe`: the coefficients of the two polynomials.
+LOBE_TERMS = 2 * (LOBE_DEGREE + 1)
+#: Largest relative error allowed of the pictures' lobe against the formula (checked when made).
 LOBE_POLYNOMIAL_TOLERANCE = 1e-7
 
 
@@ -374,7 +376,7 @@ class PictureTerms(NamedTuple):
 
     row_gain: np.ndarray  # (n, 3)
     row_floor: np.ndarray  # (n,)
-    lobe: tuple  # (LOBE_DEGREE + 1,) floats: lobe_polynomial of the coefficients
+    lobe: tuple  # (LOBE_TERMS,) floats: lobe_polynomial of the coefficients
     exposure: float = 1.0
 
 
@@ -498,83 +500,95 @@ def _lobe_norm(source_zenith, params):
 
 
 _INNER_RAD = math.radians(LOBE_INNER_DEG)
-#: γ′ (radians, 15°…180°) to the polynomial's variable u = (2γ′ − (π + γ0))/(π − γ0), −1…1.
-_U_SCALE, _U_SHIFT = 2.0 / (math.pi - _INNER_RAD), (math.pi + _INNER_RAD) / (math.pi - _INNER_RAD)
+#: √(1 − cos 15°): the smallest w on the Sun's side (γ′ ≥ 15°).
+_INNER_W = math.sqrt(1.0 - LOBE_INNER_COS)
+
+
+def _lobe_w(cos_gamma):
+    """w = √(1 − |cos γ′|), cos γ′ = min(cos γ, cos 15°), as :func:`lobe_factor` computes it:
+    the square root in float32 (numpy arrays; the variable of :func:`lobe_polynomial`)."""
+    cg = np.minimum(np.clip(np.asarray(cos_gamma, float), -1.0, 1.0), LOBE_INNER_COS)
+    return cg, np.sqrt((1.0 - np.abs(cg)).astype(np.float32)).astype(np.float64)
 
 
 @functools.lru_cache(maxsize=8)
 def lobe_polynomial(b, c, d):
-    """The unnormalised lobe exp ℓ(γ′) (:func:`shape_factor`), γ′ = max(γ, 15°), as a polynomial
-    of degree :data:`LOBE_DEGREE` in u = (2γ′ − (π + γ0))/(π − γ0) (γ0 = 15°, radians): the
-    Chebyshev interpolant of the formula (numpy.polynomial.chebyshev.chebinterpolate, smooth and
-    entire in γ, so it converges fast: about 2e-8 at degree 16 for :data:`MEASURED`), in power
-    form, lowest coefficient first. Checked against the formula at 20 001 angles when made: an
-    error above :data:`LOBE_POLYNOMIAL_TOLERANCE` (coefficients far from any fit) is an
-    EvkatError. Why a polynomial: it is vectorisable arithmetic, where the renderer's loops
-    would otherwise read a table (a gather the compiler does not vectorise) or call acos and
-    exp (scalar libm calls here: numba has no SVML); :func:`lobe_factor` evaluates it."""
-    from numpy.polynomial import chebyshev, polynomial
+    """The unnormalised lobe exp ℓ(γ′) (:func:`shape_factor`), γ′ = max(γ, 15°), as two
+    polynomials of degree :data:`LOBE_DEGREE` in w = √(1 − |cos γ′|): one for the Sun's half of
+    the sky (cos γ′ ≥ 0, w = √(1 − cos γ′) = √2·sin(γ′/2), 15° ≤ γ′ ≤ 90°), one for the
+    anti-Sun's (cos γ′ < 0, w = √(1 + cos γ′) = √2·cos(γ′/2)), each the Chebyshev interpolant
+    of the formula on its interval (numpy.polynomial.Chebyshev.interpolate) in power form in w,
+    lowest coefficient first; :data:`LOBE_TERMS` floats, the Sun's half first.
 
-    def exact(u):
-        g = (u + _U_SHIFT) / _U_SCALE
+    Why two halves in w: γ = 2·asin(w/√2) is analytic in w except at w = √2, so on each half
+    (w ≤ 1) the interpolants converge fast (3.6e-8 at degree 12 for :data:`MEASURED`), where
+    one polynomial in √(1 − cos γ) stalls at 3e-5 (the branch point at γ = 180° sits on its
+    interval's end) and one in cos γ at 1e-2 (the branch point at γ = 0 is 0.034 from the
+    15° end). And why w at all: one square root and Horner's rule are vectorisable arithmetic
+    without an arccos, where the renderer's loops would otherwise read a table (a gather the
+    compiler does not vectorise) or call acos and exp (scalar libm calls: numba has no SVML).
+
+    Checked when made against the formula at 20 001 angles, evaluated as :func:`lobe_factor`
+    does (its float32 square root included): an error above :data:`LOBE_POLYNOMIAL_TOLERANCE`
+    (coefficients far from any fit) is an EvkatError."""
+    from numpy.polynomial import Chebyshev, Polynomial, polynomial
+
+    def exact(cos_g):
+        g = np.maximum(np.arccos(np.clip(cos_g, -1.0, 1.0)), _INNER_RAD)
         return np.exp(b * np.cos(g) + d * np.cos(g) ** 2 - c * np.exp(-np.degrees(g) / AUREOLE_SCALE_DEG))
 
-    coef = chebyshev.cheb2poly(chebyshev.chebinterpolate(exact, LOBE_DEGREE))
-    u = np.linspace(-1.0, 1.0, 20001)
-    err = float(np.max(np.abs(polynomial.polyval(u, coef) / exact(u) - 1.0)))
+    def power(f, lo):
+        cheb = Chebyshev.interpolate(f, LOBE_DEGREE, domain=[lo, 1.0])
+        return cheb.convert(kind=Polynomial, domain=[-1.0, 1.0]).coef  # power series in w
+
+    sun = power(lambda w: exact(1.0 - w * w), _INNER_W)
+    anti = power(lambda w: exact(w * w - 1.0), 0.0)
+    x = np.r_[np.cos(np.linspace(0.0, math.pi, 20001)), -1.0, 1.0]
+    cg, w = _lobe_w(x)
+    got = np.where(cg >= 0.0, polynomial.polyval(w, sun), polynomial.polyval(w, anti))
+    with np.errstate(over="ignore", invalid="ignore"):
+        err = float(np.max(np.abs(got / exact(x) - 1.0)))
     if not err <= LOBE_POLYNOMIAL_TOLERANCE:
         raise EvkatError(f"lobe coefficients {(b, c, d)} are too steep for the pictures' lobe "
                          f"polynomial (error {err:.1e}); allowed: an error of at most "
                          f"{LOBE_POLYNOMIAL_TOLERANCE:g}")
-    return tuple(float(v) for v in coef)
-
-
-@njit(inline="always", cache=True)
-def _acos(x):
-    """arccos x, radians, for −1 ≤ x ≤ 1, in vectorisable arithmetic: Abramowitz & Stegun
-    (1964) 4.4.46, arccos |x| = √(1 − |x|)·Σ a_k·|x|^k, |error| ≤ 2e-8, and π − that for x < 0."""
-    a = abs(x)
-    p = -0.0012624911
-    p = p * a + 0.0066700901
-    p = p * a - 0.0170881256
-    p = p * a + 0.0308918810
-    p = p * a - 0.0501743046
-    p = p * a + 0.0889789874
-    p = p * a - 0.2145988016
-    p = p * a + 1.5707963050
-    r = math.sqrt(1.0 - a) * p
-    return r if x >= 0.0 else math.pi - r
+    return tuple(float(v) for v in np.r_[sun, anti])
 
 
 @njit(inline="always", cache=True)
 def lobe_factor(poly, cos_gamma):
     """The (unnormalised) lobe factor exp ℓ(γ′) at cos γ from :attr:`PictureTerms.lobe`
-    (:func:`lobe_polynomial`): γ by :func:`_acos`, held at 15° within 15° of the source, then
-    Horner's rule, written out so that the compiled loops vectorise it. To about 5e-8 of the
-    formula (the polynomial's 2e-8 and the arccos's 2e-8 rad times dℓ/dγ ≤ 1.5)."""
-    g = max(_acos(min(max(cos_gamma, -1.0), 1.0)), _INNER_RAD)
-    u = g * _U_SCALE - _U_SHIFT
-    p = poly[16]
-    p = p * u + poly[15]
-    p = p * u + poly[14]
-    p = p * u + poly[13]
-    p = p * u + poly[12]
-    p = p * u + poly[11]
-    p = p * u + poly[10]
-    p = p * u + poly[9]
-    p = p * u + poly[8]
-    p = p * u + poly[7]
-    p = p * u + poly[6]
-    p = p * u + poly[5]
-    p = p * u + poly[4]
-    p = p * u + poly[3]
-    p = p * u + poly[2]
-    p = p * u + poly[1]
-    return p * u + poly[0]
+    (:func:`lobe_polynomial`): cos γ held at cos 15° within 15° of the source, w = √(1 − |cos γ′|),
+    then Horner's rule on the half's coefficients, written out so that the compiled loops
+    vectorise it (the half chosen per coefficient: a blend, no branch; constant indices, as a tuple
+    indexed at run time is not vectorised). The square root is
+    float32's: the per-pixel kernel's own square root and three divisions already keep the
+    divider busy, and a float64 one cost the loops as much as the rest of the lobe (800×200:
+    0.076 ms of the lobe's 0.076, against 0.040 with float32); its error (relative 1e-7 in w)
+    moves the lobe by under 3e-8, counted in the check of :func:`lobe_polynomial`. To 3.6e-8
+    of the formula for :data:`MEASURED`, under :data:`LOBE_POLYNOMIAL_TOLERANCE` for any
+    coefficients :func:`lobe_polynomial` accepts."""
+    cg = min(max(cos_gamma, -1.0), LOBE_INNER_COS)
+    w = float(math.sqrt(np.float32(1.0 - abs(cg))))
+    sun = cg >= 0.0  # else the anti-Sun's half: the second 13 coefficients
+    p = poly[12] if sun else poly[25]
+    p = p * w + (poly[11] if sun else poly[24])
+    p = p * w + (poly[10] if sun else poly[23])
+    p = p * w + (poly[9] if sun else poly[22])
+    p = p * w + (poly[8] if sun else poly[21])
+    p = p * w + (poly[7] if sun else poly[20])
+    p = p * w + (poly[6] if sun else poly[19])
+    p = p * w + (poly[5] if sun else poly[18])
+    p = p * w + (poly[4] if sun else poly[17])
+    p = p * w + (poly[3] if sun else poly[16])
+    p = p * w + (poly[2] if sun else poly[15])
+    p = p * w + (poly[1] if sun else poly[14])
+    return p * w + (poly[0] if sun else poly[13])
 
 
-# The written-out Horner steps above read poly[16] … poly[0]: a different degree must rewrite them.
-assert LOBE_DEGREE == 16, "lobe_factor's Horner steps are written for degree 16"
+# The written-out Horner steps above read poly[12] … poly[0] and poly[25] … poly[13]: a
+# different degree must rewrite them.
+assert LOBE_DEGREE == 12, "lobe_factor's Horner steps are written for degree 12"
 
 
 # ---------------------------------------------------------------------------------------------
