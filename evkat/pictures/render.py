@@ -151,10 +151,12 @@ def _store(out, i, j0, b0, b1, b2, n, toned):
 # --------------------------------------------------------------------------------------------
 # The light of a picture: one or two sources and a floor. A source (a _Light: the Sun, or the
 # Moon of the whole night sky) is the paper's F of its own scene, from its packed row terms
-# (_row_arrays), times per-row gains (rows × 3, or 1 × 3 when the same for every row) and, in
-# the measured mode, the lobe about it (sky.measured.lobe_factor of cos γ); the floor is per row
-# (rows × 3, or 1 × 3). Per pixel: F = floor + Σ gain·[lobe(cos γ)]·F_source. The paper's
-# Sun-only picture is gain 1, floor 0: 0 + 1·F, the paper's F to 4e-16 (fast math's contractions
+# (_row_arrays), times a scene-wide gain per channel (1 × 3), a per-row shape (rows, or 1 when
+# the same for every row) and, in the measured mode, the lobe about it (sky.measured.lobe_factor
+# of cos γ); the floor is grey, per row (rows, or 1). Per pixel: F = floor + Σ gain·shape·
+# [lobe(cos γ)]·F_source; per row and per pixel group a fisheye gathers two numbers (the shape,
+# the floor), not 3 + 3. The paper's Sun-only picture is gain 1, shape 1, floor 0: 0 + 1·F, the
+# paper's F to 4e-16 (fast math's contractions
 # differ in the last bit; the 8-bit pictures are the same bytes). A loop of its own for it,
 # writing F directly, measured no faster (0.546 against 0.543 ms for the 800×200 loop).
 
@@ -173,7 +175,7 @@ def _row_source(b0, b1, b2, n, i, cos_dphi, src, lobe, add, fl):
     if not src.use:
         if not add:
             for j in range(n):
-                b0[j], b1[j], b2[j] = fl[0], fl[1], fl[2]
+                b0[j], b1[j], b2[j] = fl, fl, fl
         return
     row = src.rows[i]
     a, b = src.sin * row[_SIN_Z], src.cos * row[_COS_Z]
@@ -181,9 +183,9 @@ def _row_source(b0, b1, b2, n, i, cos_dphi, src, lobe, add, fl):
     FR = (row[_FR], row[_FR + 1], row[_FR + 2])
     FM = (row[_FM], row[_FM + 1], row[_FM + 2])
     TA = (row[_TA], row[_TA + 1], row[_TA + 2])
-    g = _at(src.gain, i)
-    g0, g1, g2 = g[0], g[1], g[2]
-    f0, f1, f2 = fl[0], fl[1], fl[2]
+    g, sh = src.gain[0], _at(src.shape, i)
+    g0, g1, g2 = g[0] * sh, g[1] * sh, g[2] * sh
+    f0 = f1 = f2 = fl
     p = src.p
     if src.lobe:
         for j in range(n):
@@ -234,29 +236,33 @@ def _panorama_loop(out, toned, kind, B, h, mirror, first, cos_dphi1, half1, seco
 @njit(inline="always", **_JIT)
 def _disc_source(b0, b1, b2, m, P, Q, go, an, ae, cn, ce, src, lobe, add):
     """:func:`_row_source` on m gathered fisheye pixels: P the source's gathered row terms, Q
-    rows go…go+2 its gathered gains and rows 6…8 the floor, (an, ae) the pixels' azimuth
-    vectors and (cn, ce) the source's (signs flipped for a mirror image)."""
+    row go its gathered shape and row 2 the floor, (an, ae) the pixels' azimuth vectors and
+    (cn, ce) the source's (signs flipped for a mirror image)."""
     if not src.use:
         if not add:
             for k in range(m):
-                b0[k], b1[k], b2[k] = Q[6, k], Q[7, k], Q[8, k]
+                b0[k], b1[k], b2[k] = Q[2, k], Q[2, k], Q[2, k]
         return
     s, co, p = src.sin, src.cos, src.p
+    g = src.gain[0]
+    g0, g1, g2 = g[0], g[1], g[2]
     if src.lobe:
         for k in range(m):
             c = s * P[_SIN_Z, k] * (an[k] * cn + ae[k] * ce) + co * P[_COS_Z, k]
             F0, F1, F2 = _gathered_F(c, P, k, p)
-            w = _lobe(lobe, c)
-            b0[k] = (b0[k] if add else Q[6, k]) + Q[go, k] * w * F0
-            b1[k] = (b1[k] if add else Q[7, k]) + Q[go + 1, k] * w * F1
-            b2[k] = (b2[k] if add else Q[8, k]) + Q[go + 2, k] * w * F2
+            w = _lobe(lobe, c) * Q[go, k]
+            f = Q[2, k]
+            b0[k] = (b0[k] if add else f) + g0 * w * F0
+            b1[k] = (b1[k] if add else f) + g1 * w * F1
+            b2[k] = (b2[k] if add else f) + g2 * w * F2
     else:
         for k in range(m):
             F0, F1, F2 = _gathered_F(
                 s * P[_SIN_Z, k] * (an[k] * cn + ae[k] * ce) + co * P[_COS_Z, k], P, k, p)
-            b0[k] = (b0[k] if add else Q[6, k]) + Q[go, k] * F0
-            b1[k] = (b1[k] if add else Q[7, k]) + Q[go + 1, k] * F1
-            b2[k] = (b2[k] if add else Q[8, k]) + Q[go + 2, k] * F2
+            sh, f = Q[go, k], Q[2, k]
+            b0[k] = (b0[k] if add else f) + g0 * sh * F0
+            b1[k] = (b1[k] if add else f) + g1 * sh * F1
+            b2[k] = (b2[k] if add else f) + g2 * sh * F2
 
 
 @njit(inline="always", **_JIT)
@@ -270,8 +276,8 @@ def _gathered_F(c, P, k, p):
 @njit(inline="always", **_JIT)
 def _gather(P1, P2, Q, an, ae, j, radius, cos_az, sin_az, m, first, second, floor):
     """Pixels j…j+m−1 of a fisheye row (``radius`` etc. its rows of the layout) into the
-    first m columns of the buffers: both sources' row terms, their per-row gains and the
-    floor (Q rows 0…2, 3…5, 6…8; the constant ones are there already) and the azimuth vectors.
+    first m columns of the buffers: both sources' row terms, their per-row shapes and the
+    floor (Q rows 0, 1, 2; the constant ones are there already) and the azimuth vectors.
     One loop per array: no test per pixel."""
     for k in range(m):
         r = radius[j + k]
@@ -282,11 +288,10 @@ def _gather(P1, P2, Q, an, ae, j, radius, cos_az, sin_az, m, first, second, floo
         for k in range(m):
             for q in range(_ROW_WIDTH):
                 P2[q, k] = second.rows[radius[j + k], q]
-    for o, a in ((0, first.gain), (3, second.gain), (6, floor)):
+    for o, a in ((0, first.shape), (1, second.shape), (2, floor)):
         if a.shape[0] > 1:
             for k in range(m):
-                for c in range(3):
-                    Q[o + c, k] = a[radius[j + k], c]
+                Q[o, k] = a[radius[j + k]]
 
 
 @njit(**_JIT)
@@ -300,10 +305,9 @@ def _fisheye_loop(out, toned, kind, B, h, spans, radius, cos_az, sin_az, first, 
     n = out.shape[0]
     half = (n + 1) // 2
     P1, P2 = np.empty((_ROW_WIDTH, half)), np.empty((_ROW_WIDTH, half))
-    Q = np.empty((9, half))
-    for o, a in ((0, first.gain), (3, second.gain), (6, floor)):
-        for c in range(3):
-            Q[o + c, :] = a[0, c]  # the terms the same for every row: never gathered
+    Q = np.empty((3, half))
+    for o, a in ((0, first.shape), (1, second.shape), (2, floor)):
+        Q[o, :] = a[0]  # the terms the same for every row: never gathered
     an, ae = np.empty(half), np.empty(half)
     b0, b1, b2 = np.empty(half), np.empty(half), np.empty(half)
     for i in range(half + n % 2):
@@ -329,7 +333,7 @@ def _fisheye_loop(out, toned, kind, B, h, spans, radius, cos_az, sin_az, first, 
             # this loop 1.7× slower: 1.0 → 1.7 ms for 400×400; again with _pixel_F called,
             # 2.07 → 2.85 ms, for 0.4 s less compiling).
             _disc_source(b0, b1, b2, m, P1, Q, 0, an, ae, u1[0], u1[1], first, lobe, False)
-            _disc_source(b0, b1, b2, m, P2, Q, 3, an, ae, u2[0], u2[1], second, lobe, True)
+            _disc_source(b0, b1, b2, m, P2, Q, 1, an, ae, u2[0], u2[1], second, lobe, True)
             if toned:
                 # np.int64(m): a literal 1 would compile a second _tone_row for the type
                 # Literal[int](1) (0.3 s of a first run).
@@ -654,22 +658,23 @@ class _Light(NamedTuple):
     sin: float  # sin and cos of the source's zenith angle
     cos: float
     p: object  # sky.PixelScene of its scene
-    gain: np.ndarray  # (rows, 3) or (1, 3)
+    gain: np.ndarray  # (1, 3): scene-wide, per channel
+    shape: np.ndarray  # (rows,) or (1,): per row, one number for the three channels
     lobe: bool  # the measured mode's lobe about it
 
 
-#: Gain 1 and floor 0 for every row: the paper's Sun-only picture.
-_ONE, _ZERO = np.ones((1, 3)), np.zeros((1, 3))
+#: Gain 1, shape 1 and floor 0 for every row: the paper's Sun-only picture.
+_ONE, _ONE_ROW, _ZERO = np.ones((1, 3)), np.ones(1), np.zeros(1)
 #: The loops' lobe polynomial outside the measured mode (never read): the same type as the
 #: measured mode's (sky.measured.lobe_polynomial), so that both modes run one compiled loop.
 _NO_LOBE = (0.0,) * LOBE_TERMS
 
 
-def _light(scene, rows, gain=_ONE, lobe=False):
+def _light(scene, rows, gain=_ONE, lobe=False, shape=_ONE_ROW):
     """The _Light of a source with the paper's ``scene``, used unless every gain is 0."""
-    gain = np.ascontiguousarray(gain, dtype=np.float64)
+    gain = np.ascontiguousarray(gain, dtype=np.float64).reshape(1, 3)
     return _Light(bool(gain.any()), rows, float(scene.sin_sun), float(scene.cos_sun),
-                  sky.pixel_scene(scene), gain, lobe)
+                  sky.pixel_scene(scene), gain, np.ascontiguousarray(shape, dtype=np.float64), lobe)
 
 
 def whole_sky(moon=None, sqm=None, bortle=None) -> bool:
@@ -691,7 +696,7 @@ def _moon_of(moon):
 
 @functools.lru_cache(maxsize=16)
 def _night_floor(tv_bytes, altitude_km, turbidity, ozone_du, natural_zenith_mag, site_sqm):
-    """The whole sky's floor per row, cd/m² (rows × 3, grey): natural_glow + artificial_glow
+    """The whole sky's floor per row, cd/m² (rows; grey): natural_glow + artificial_glow
     with the paper's air's extinction, for the view zenith angles in ``tv_bytes``; cached (it
     does not depend on the Sun or the Moon: a time-lapse draws the same rows every frame)."""
     from ..sky import floor, moonlight
@@ -702,7 +707,7 @@ def _night_floor(tv_bytes, altitude_km, turbidity, ozone_du, natural_zenith_mag,
                             altitude_km=altitude_km)
          + floor.artificial_glow(tv, site_sqm, natural_zenith_mag=natural_zenith_mag,
                                  extinction=k))
-    out = np.repeat(np.asarray(L, dtype=np.float64)[:, None], 3, axis=1)
+    out = np.array(L, dtype=np.float64)
     out.setflags(write=False)
     return out
 
@@ -710,7 +715,7 @@ def _night_floor(tv_bytes, altitude_km, turbidity, ozone_du, natural_zenith_mag,
 def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, atmosphere,
             exposed=False):
     """(sun, moon, floor, lobe, scene) of a picture for the loops: two _Light, the floor per
-    row (rows × 3, or 1 × 3), the measured mode's lobe polynomial, in the paper's F units of the
+    row (rows, or 1; grey), the measured mode's lobe polynomial, in the paper's F units of the
     Sun's scene (luminance / (1e4·W3), Section 3.13, so the fixed exposure and the tone maps
     are the paper's in every case), and that scene. ``moon`` is :func:`_moon_of`'s or None.
     ``exposed`` (a picture that is tone-mapped): in the measured mode the units are the
@@ -747,10 +752,9 @@ def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, a
                                    scene=scene, **air)
         if exposed and t.exposure != 1.0:
             shown = dataclasses.replace(scene, W3=np.float64(W3 * t.exposure))
-            t = t._replace(row_gain=t.row_gain / t.exposure, row_floor=t.row_floor / t.exposure)
+            t = t._replace(gain=t.gain / t.exposure, row_floor=t.row_floor / t.exposure)
             W3 = float(shown.W3)
-        sun, lobe = _light(scene, rows, t.row_gain, True), t.lobe
-        floor = np.repeat(t.row_floor[:, None], 3, axis=1)
+        sun, lobe, floor = _light(scene, rows, t.gain, True, t.row_shape), t.lobe, t.row_floor
     else:
         k_sun = max(W3 - moonlight.NIGHTGLOW_W3, 0.0) / W3 if whole else 1.0
         sun = _light(scene, rows, _ONE * k_sun) if whole else _light(scene, rows)
@@ -768,13 +772,15 @@ def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, a
     mz, _, mag = moon
     mscene = _scene(mz, H, turbidity, ozone_du, atmosphere)
     if measured_mode:
-        gain = measured.moonlight_picture_terms(mz, mag, view_zenith, W3, params=params,
-                                                scene=mscene, **air).row_gain
+        mt = measured.moonlight_picture_terms(mz, mag, view_zenith, W3, params=params,
+                                              scene=mscene, **air)
+        gain, shape = mt.gain, mt.row_shape
     else:
         gain = (max(float(mscene.W3) - moonlight.NIGHTGLOW_W3, 0.0) / W3
-                * float(moonlight.moon_sun_ratio(mag)) * moonlight.MOON_COLOUR)[None, :]
-    return (sun, _light(mscene, _row_arrays(mscene, view_zenith), gain, measured_mode), floor, lobe,
-            shown)
+                * float(moonlight.moon_sun_ratio(mag)) * moonlight.MOON_COLOUR)
+        shape = _ONE_ROW
+    return (sun, _light(mscene, _row_arrays(mscene, view_zenith), gain, measured_mode, shape),
+            floor, lobe, shown)
 
 
 def _float_dtype(dtype):

@@ -362,10 +362,13 @@ LOBE_POLYNOMIAL_TOLERANCE = 1e-7
 class PictureTerms(NamedTuple):
     """The measured mode for one picture (one scene), on top of the paper's indicatrix F:
 
-    F_measured,c = F_c·row_gain[k, c]·lobe(cos γ) + row_floor[k]
+    F_measured,c = F_c·gain[c]·row_shape[k]·lobe(cos γ) + row_floor[k]
 
     in the paper's indicatrix units (luminance / (1e4·W3), W3 the paper's), for the rows k of
-    the view zenith angles given; lobe(cos γ) by :func:`lobe_factor` of ``lobe``.
+    the view zenith angles given; lobe(cos γ) by :func:`lobe_factor` of ``lobe``. The gain
+    per channel is scene-wide (corrections 2, 3, 4 and the floor's bookkeeping) and the row's
+    shape one number (5 and the lobe's normalisation): a renderer carries 3 + 1 numbers per
+    row, not 3 per row (:attr:`row_gain` is their product).
 
     ``exposure``: the mode's own brightness scale relative to the paper's, s = Lz,measured /
     Lz,paper (photometric zenith luminances of the Sun's sky, each with its own floor; colour
@@ -374,10 +377,16 @@ class PictureTerms(NamedTuple):
     mode's twilight (corrections 2, 3) does not, and F over the paper's W3 alone would brighten
     for minutes after sunset."""
 
-    row_gain: np.ndarray  # (n, 3)
+    gain: np.ndarray  # (3,)
+    row_shape: np.ndarray  # (n,)
     row_floor: np.ndarray  # (n,)
     lobe: tuple  # (LOBE_TERMS,) floats: lobe_polynomial of the coefficients
     exposure: float = 1.0
+
+    @property
+    def row_gain(self) -> np.ndarray:
+        """gain[c]·row_shape[k], (n, 3)."""
+        return self.gain[None, :] * self.row_shape[:, None]
 
 
 def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, ozone_du=300.0,
@@ -408,11 +417,10 @@ def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, oz
                                           zenith=_zenith_channels(own, Fz))
     gain = np.asarray(params.gains, float) * bright
     shape, floor = _rows(tv, float(scene.altitude_km), turbidity, ozone_du, params)
-    row_gain = gain[None, :] * (shape * _lobe_norm(ts, params))[:, None]
     row_floor = floor / (1e4 * W3) if params.floor else np.zeros(tv.shape)
     zenith_floor = (_zenith_floor(float(scene.altitude_km), float(turbidity), float(ozone_du),
                                   float(params.floor_zenith_mag)) if params.floor else 0.0)
-    return PictureTerms(np.ascontiguousarray(row_gain), np.ascontiguousarray(row_floor),
+    return PictureTerms(gain, shape * _lobe_norm(ts, params), row_floor,
                         lobe_polynomial(*(float(v) for v in params.lobe)),
                         exposure_scale(scene, bright, zenith_floor,
                                        zenith=_zenith_channels(scene, Fz)))
@@ -441,9 +449,9 @@ def moonlight_picture_terms(moon_zenith, moon_magnitude, view_zenith, picture_W3
                             params=MEASURED, scene=None) -> PictureTerms:
     """:class:`PictureTerms` of the mode's moonlight (:func:`moonlight_channels`) on top of the
     paper's F of the Moon's scene, in the units of a picture whose paper W3 is ``picture_W3``
-    (the Sun's scene's, so that the two sources share one exposure): per row
-    g_c·m0(θv)^a·e^(−ℓ(θm))·(W3m − 10⁻⁵)/W3·10^(−0.4·(V_moon − V_sun))·C_c, the lobe about the
-    Moon by :func:`lobe_factor`, no floor (the whole sky's floor is counted once, apart).
+    (the Sun's scene's, so that the two sources share one exposure): the gain
+    g_c·(W3m − 10⁻⁵)/W3·10^(−0.4·(V_moon − V_sun))·C_c, the row shape m0(θv)^a·e^(−ℓ(θm)), the
+    lobe about the Moon by :func:`lobe_factor`, no floor (the whole sky's floor is counted once, apart).
     ``scene``: the paper's scene of the Moon as the source, if the caller has it."""
     if scene is None:
         scene = paper.scene_terms(moon_zenith, altitude_km=altitude_km, turbidity=turbidity,
@@ -452,9 +460,8 @@ def moonlight_picture_terms(moon_zenith, moon_magnitude, view_zenith, picture_W3
     gain = (np.asarray(params.gains, float) * MOON_COLOUR * float(moon_sun_ratio(moon_magnitude))
             * max(float(scene.W3) - NIGHTGLOW_W3, 0.0) / float(picture_W3))
     shape, _ = _rows(tv, float(scene.altitude_km), turbidity, ozone_du, params)
-    row_gain = gain[None, :] * (shape * _lobe_norm(float(scene.sun_zenith), params))[:, None]
-    return PictureTerms(np.ascontiguousarray(row_gain), np.zeros(tv.shape),
-                        lobe_polynomial(*(float(v) for v in params.lobe)))
+    return PictureTerms(gain, shape * _lobe_norm(float(scene.sun_zenith), params),
+                        np.zeros(tv.shape), lobe_polynomial(*(float(v) for v in params.lobe)))
 
 
 @functools.lru_cache(maxsize=16)
