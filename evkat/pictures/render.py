@@ -713,7 +713,7 @@ def _night_floor(tv_bytes, altitude_km, turbidity, ozone_du, natural_zenith_mag,
 
 
 def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, atmosphere,
-            exposed=False):
+            exposed=False, scene_used=True):
     """(sun, moon, floor, lobe, scene) of a picture for the loops: two _Light, the floor per
     row (rows, or 1; grey), the measured mode's lobe polynomial, in the paper's F units of the
     Sun's scene (luminance / (1e4·W3), Section 3.13, so the fixed exposure and the tone maps
@@ -722,6 +722,8 @@ def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, a
     luminance over 1e4·W3·s instead, s the mode's own brightness scale
     (:attr:`evkat.sky.measured.PictureTerms.exposure`), and the scene returned has W3·s, so
     that the objects and the displays read the same units; float pictures keep the paper's W3.
+    ``scene_used`` False (a picture with no objects and no display mode, which reads no scene
+    after its loops): None is returned for the scene, which is then not rebuilt (~7 µs).
 
     - The paper's picture (no moon, sqm, bortle): F_sun, gain 1, no floor: the paper's F.
     - The measured mode: the Sun's gains, lobe and natural floor of
@@ -742,7 +744,7 @@ def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, a
     measured_mode = sky.check_model(model) == "measured"
     params = measured.MEASURED
     W3 = float(scene.W3)
-    shown = scene
+    shown = scene if scene_used else None
     air = dict(altitude_km=float(scene.altitude_km), turbidity=turbidity, ozone_du=ozone_du,
                atmosphere=atmosphere)
     rows = _row_arrays(scene, view_zenith)
@@ -751,9 +753,10 @@ def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, a
         t = measured.picture_terms(float(scene.sun_zenith), view_zenith, params=params,
                                    scene=scene, **air)
         if exposed and t.exposure != 1.0:
-            shown = dataclasses.replace(scene, W3=np.float64(W3 * t.exposure))
+            W3 = float(np.float64(W3 * t.exposure))
+            if scene_used:
+                shown = dataclasses.replace(scene, W3=np.float64(W3))
             t = t._replace(gain=t.gain / t.exposure, row_floor=t.row_floor / t.exposure)
-            W3 = float(shown.W3)
         sun, lobe, floor = _light(scene, rows, t.gain, True, t.row_shape), t.lobe, t.row_floor
     else:
         k_sun = max(W3 - moonlight.NIGHTGLOW_W3, 0.0) / W3 if whole else 1.0
@@ -874,7 +877,8 @@ def panorama(sun_zenith, sun_azimuth, *, width=800, height=200, zoom=1.0, center
                                                dtype, display, objects, tp)
     m = None if moon is None else _moon_of(moon)
     sun, moon_light, floor, lobe, scene = _lights(scene, view_zenith, model, m, sqm, bortle,
-                                                  turbidity, ozone_du, atmosphere, tone is not None)
+                                                  turbidity, ozone_du, atmosphere, tone is not None,
+                                                  later)
     cos_dphi_m = cos_dphi if m is None else np.cos(np.radians(center - m[1] + rel_az))
     moon_mirror = m is not None and math.isclose(
         math.cos(math.radians(center - m[1])) ** 2, 1.0, rel_tol=0, abs_tol=1e-15)
@@ -930,7 +934,8 @@ def fisheye(sun_zenith, sun_azimuth, *, size=400, altitude_km=0.0, turbidity=3.0
                                                display, objects, tp)
     m = None if moon is None else _moon_of(moon)
     sun, moon_light, floor, lobe, scene = _lights(scene, view_zenith, model, m, sqm, bortle,
-                                                  turbidity, ozone_du, atmosphere, tone is not None)
+                                                  turbidity, ozone_du, atmosphere, tone is not None,
+                                                  later)
     moon_az = math.radians(sun_az if m is None else m[1])
     _fisheye_loop(out, *tone_args, geo["spans"], geo["radius"], geo["cos_az"], geo["sin_az"],
                   sun, (math.cos(math.radians(sun_az)), math.sin(math.radians(sun_az))),

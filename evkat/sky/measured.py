@@ -208,16 +208,17 @@ def _zenith_channels(scene, F=None):
     return paper.absolute_luminance(scene, _zenith_F(scene) if F is None else F)
 
 
-def altitude_factor(scene, sea_level, *, zenith=None):
+def altitude_factor(scene, sea_level=None, *, zenith=None, sea_zenith=None):
     """Correction 2, per channel (S + (3,)): (Lz(H = 0)/Lz(H))^w, w = min(h/H, 1), h the shadow
     height (:func:`shadow_height`); 1 in daylight and at sea level. ``scene`` and ``sea_level``
     are the scattered-light scenes (no nightglow) at the observer's altitude and at 0 km;
-    ``zenith``: Lz(H), ``scene``'s zenith channels, if the caller has them."""
+    ``zenith``, ``sea_zenith``: Lz(H) and Lz(0), their zenith channels, if the caller has them
+    (then only ``scene``'s Sun and altitude are read, and ``sea_level`` is not needed)."""
     H = scene.altitude_km
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.where(H > 0.0, np.minimum(shadow_height(scene.sun_zenith) / H, 1.0), 0.0)
         own = _zenith_channels(scene) if zenith is None else zenith
-        ratio = _zenith_channels(sea_level) / own
+        ratio = (_zenith_channels(sea_level) if sea_zenith is None else sea_zenith) / own
         ratio = np.where(np.isfinite(ratio) & (ratio > 0.0), ratio, 1.0)
     return ratio ** w[..., None]
 
@@ -412,9 +413,16 @@ def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, oz
     Fz = _zenith_F(scene)  # the zenith's F, for correction 2 and the exposure alike
     if params.altitude_twilight and float(scene.altitude_km) > 0.0 and ts > 90.0:
         sea = paper.scene_terms(ts, altitude_km=0.0, **air)
-        own = without_nightglow(scene) if params.floor else scene
-        bright = bright * altitude_factor(own, without_nightglow(sea) if params.floor else sea,
-                                          zenith=_zenith_channels(own, Fz))
+
+        def scattered_zenith(s, F):
+            # 1e4·W3·F of the scattered light: W3 without its nightglow constant with the mode's
+            # own floor, as without_nightglow gives it, without building two more Scenes (~8 µs
+            # each).
+            W = float(s.W3)
+            return 1e4 * (max(W - NIGHTGLOW_W3, 0.0) if params.floor else W) * F
+
+        bright = bright * altitude_factor(scene, zenith=scattered_zenith(scene, Fz),
+                                          sea_zenith=scattered_zenith(sea, _zenith_F(sea)))
     gain = np.asarray(params.gains, float) * bright
     shape, floor = _rows(tv, float(scene.altitude_km), turbidity, ozone_du, params)
     row_floor = floor / (1e4 * W3) if params.floor else np.zeros(tv.shape)
