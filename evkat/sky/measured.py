@@ -197,9 +197,21 @@ def shadow_height(sun_zenith):
 
 def _zenith_F(scene):
     """The paper's F at the zenith per channel (S + (3,)). It does not read W3, so a scene and
-    its :func:`without_nightglow` share it (a picture computes it once for both)."""
-    rows = paper.row_terms(scene, np.zeros(scene.sun_zenith.shape), checked=False)
-    return paper.pixel_indicatrix(scene, rows, paper.cos_incidence(scene, rows, 0.0))
+    its :func:`without_nightglow` share it (a picture computes it once for both).
+
+    :func:`~evkat.sky.paper.row_terms`, :func:`~evkat.sky.paper.cos_incidence` and
+    :func:`~evkat.sky.paper.pixel_indicatrix` at θv = 0, Δφ = 0, with their compiled kernels
+    called directly: the same values, without a Rows and the checks of angles that are 0 here
+    (~13 → ~7 µs for a picture's scene, which a twilight picture above sea level pays twice).
+    """
+    s = scene
+    _, _, _, V2, zr, _, _, _, FR, FM, TA = paper._row_terms_array(
+        np.zeros(s.sun_zenith.shape), s.altitude_km, s.dip, s.msR, s.msM, s.W1, s.W2, s.V0,
+        s.V2_scale, s.CR, s.CM, s.R, s.M, s.TO)
+    z = zr * (np.pi / 180.0)
+    c = np.minimum(np.maximum(s.sin_sun * np.sin(z) + s.cos_sun * np.cos(z), -1.0), 1.0)
+    return paper._pixel_F_array(c, np.minimum(V2, paper.NO_SHADOW), FR, FM, TA, s.g, s.d, s.MH,
+                                s.Z, s.CTG)
 
 
 def _zenith_channels(scene, F=None):
