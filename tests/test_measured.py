@@ -344,16 +344,17 @@ def test_render_unknown_model_is_one_clear_error():
 
 @pytest.mark.parametrize("lobe", [msky.MEASURED.lobe, (0.0, 0.0, 0.0), (-0.3, 1.0, 0.5)])
 def test_the_pictures_lobe_polynomial_is_the_formula(lobe):
-    """The renderer's lobe (two degree-12 polynomials in w = √(1 − |cos γ′|), w in float32) is
-    the formula exp ℓ(γ′) with math.acos and math.exp to 1e-7 at every angle, the inner 15°,
-    both ends and both sides of γ = 90° (where the halves meet) included."""
+    """The renderer's lobe (two degree-10 polynomials in w = √(1 − |cos γ′|), w in float32) is
+    the formula exp ℓ(γ′) with math.acos and math.exp to 5e-7 (LOBE_POLYNOMIAL_TOLERANCE) at
+    every angle, the inner 15°, both ends and both sides of γ = 90° (where the halves meet)
+    included."""
     b, c, d = lobe
     poly = msky.lobe_polynomial(b, c, d)
     x = np.r_[np.cos(np.radians(np.linspace(0.0, 180.0, 3601))), -1.0, 1.0, msky.LOBE_INNER_COS,
               np.linspace(-1e-6, 1e-6, 21), np.nextafter(0.0, -1.0)]
     got = np.array([msky.lobe_factor(poly, v) for v in x])
     want = np.exp([msky._lobe_exponent(v, b, c, d) for v in x])
-    np.testing.assert_allclose(got, want, rtol=1e-7)
+    np.testing.assert_allclose(got, want, rtol=5e-7)
 
 
 def test_a_lobe_too_steep_for_the_polynomial_is_one_clear_error():

@@ -365,11 +365,15 @@ def moonlight_channels(moon_zenith, view_zenith, delta_azimuth, moon_magnitude, 
 
 
 #: Degree of each of the lobe's two polynomials in w = √(1 − |cos γ′|) (:func:`lobe_polynomial`).
-LOBE_DEGREE = 12  # lobe_factor's Horner steps are written out for exactly this degree
+LOBE_DEGREE = 10  # lobe_factor's Horner steps are written out for exactly this degree
 #: Length of :attr:`PictureTerms.lobe`: the coefficients of the two polynomials.
 LOBE_TERMS = 2 * (LOBE_DEGREE + 1)
-#: Largest relative error allowed of the pictures' lobe against the formula (checked when made).
-LOBE_POLYNOMIAL_TOLERANCE = 1e-7
+#: Largest relative error allowed of the pictures' lobe against the formula (checked when made):
+#: 100 times below what rounding the fitted coefficients to 4 decimals moves the lobe by (5e-5)
+#: and 8 000 times below an 8-bit step (4e-3), so the pictures still equal the array API to 1e-6.
+#: Degree 10 (2.1e-7 for MEASURED) rather than 12 (3.6e-8, which met 1e-7): the 800×200 loop
+#: 0.550 → 0.530 ms (the 22 coefficients, not 26, leave the vector registers to the kernel).
+LOBE_POLYNOMIAL_TOLERANCE = 5e-7
 
 
 class PictureTerms(NamedTuple):
@@ -548,7 +552,8 @@ def lobe_polynomial(b, c, d):
     lowest coefficient first; :data:`LOBE_TERMS` floats, the Sun's half first.
 
     Why two halves in w: γ = 2·asin(w/√2) is analytic in w except at w = √2, so on each half
-    (w ≤ 1) the interpolants converge fast (3.6e-8 at degree 12 for :data:`MEASURED`), where
+    (w ≤ 1) the interpolants converge fast (2.1e-7 at degree 10, 3.6e-8 at 12 for
+    :data:`MEASURED`), where
     one polynomial in √(1 − cos γ) stalls at 3e-5 (the branch point at γ = 180° sits on its
     interval's end) and one in cos γ at 1e-2 (the branch point at γ = 0 is 0.034 from the
     15° end). And why w at all: one square root and Horner's rule are vectorisable arithmetic
@@ -590,32 +595,30 @@ def lobe_factor(poly, cos_gamma):
     vectorise it (the half chosen per coefficient: a blend, no branch; constant indices, as a tuple
     indexed at run time is not vectorised). The square root is
     float32's: the per-pixel kernel's own square root and three divisions already keep the
-    divider busy, and a float64 one cost the loops as much as the rest of the lobe (800×200:
-    0.076 ms of the lobe's 0.076, against 0.040 with float32); its error (relative 1e-7 in w)
-    moves the lobe by under 3e-8, counted in the check of :func:`lobe_polynomial`. To 3.6e-8
-    of the formula for :data:`MEASURED`, under :data:`LOBE_POLYNOMIAL_TOLERANCE` for any
-    coefficients :func:`lobe_polynomial` accepts."""
+    divider busy, and a float64 one cost as much again (a test loop of 800×200's half: 0.206 ms
+    without a lobe, 0.246 with this one, 0.282 with a float64 root and the old arccos); its
+    error (relative 1e-7 in w) moves the lobe by under 3e-8, counted in the check of
+    :func:`lobe_polynomial`. To 2.1e-7 of the formula for :data:`MEASURED`, under
+    :data:`LOBE_POLYNOMIAL_TOLERANCE` for any coefficients :func:`lobe_polynomial` accepts."""
     cg = min(max(cos_gamma, -1.0), LOBE_INNER_COS)
     w = float(math.sqrt(np.float32(1.0 - abs(cg))))
-    sun = cg >= 0.0  # else the anti-Sun's half: the second 13 coefficients
-    p = poly[12] if sun else poly[25]
-    p = p * w + (poly[11] if sun else poly[24])
-    p = p * w + (poly[10] if sun else poly[23])
-    p = p * w + (poly[9] if sun else poly[22])
-    p = p * w + (poly[8] if sun else poly[21])
-    p = p * w + (poly[7] if sun else poly[20])
-    p = p * w + (poly[6] if sun else poly[19])
-    p = p * w + (poly[5] if sun else poly[18])
-    p = p * w + (poly[4] if sun else poly[17])
-    p = p * w + (poly[3] if sun else poly[16])
-    p = p * w + (poly[2] if sun else poly[15])
-    p = p * w + (poly[1] if sun else poly[14])
-    return p * w + (poly[0] if sun else poly[13])
+    sun = cg >= 0.0  # else the anti-Sun's half: the second 11 coefficients
+    p = poly[10] if sun else poly[21]
+    p = p * w + (poly[9] if sun else poly[20])
+    p = p * w + (poly[8] if sun else poly[19])
+    p = p * w + (poly[7] if sun else poly[18])
+    p = p * w + (poly[6] if sun else poly[17])
+    p = p * w + (poly[5] if sun else poly[16])
+    p = p * w + (poly[4] if sun else poly[15])
+    p = p * w + (poly[3] if sun else poly[14])
+    p = p * w + (poly[2] if sun else poly[13])
+    p = p * w + (poly[1] if sun else poly[12])
+    return p * w + (poly[0] if sun else poly[11])
 
 
-# The written-out Horner steps above read poly[12] … poly[0] and poly[25] … poly[13]: a
+# The written-out Horner steps above read poly[10] … poly[0] and poly[21] … poly[11]: a
 # different degree must rewrite them.
-assert LOBE_DEGREE == 12, "lobe_factor's Horner steps are written for degree 12"
+assert LOBE_DEGREE == 10, "lobe_factor's Horner steps are written for degree 10"
 
 
 # ---------------------------------------------------------------------------------------------
