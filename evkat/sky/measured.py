@@ -177,15 +177,27 @@ def twilight_offset(sun_zenith, rates, knots=TWILIGHT_KNOTS):
     held beyond 18°).
     ``rates`` None: 0 (the paper's curve).
     """
-    knots = np.asarray(knots, float)
-    # np.minimum/np.maximum and np.concatenate: np.clip's and np.r_'s values, ~10 µs less for
-    # the one Sun of a picture.
+    knots, at_knots = _knot_magnitudes(None if rates is None else tuple(map(float, rates)),
+                                       tuple(map(float, knots)))
+    # np.minimum/np.maximum: np.clip's values, ~5 µs less for the one Sun of a picture.
     d = np.minimum(np.maximum(np.asarray(sun_zenith, float) - 90.0, 0.0), knots[-1])
     if rates is None:
         return np.zeros(d.shape)
-    at_knots = np.concatenate(([0.0], np.cumsum(np.asarray(rates, float) * np.diff(knots))))
     zenith, m_std = _standard_table(90.0 + float(knots[-1]))
     return m_std[0] + np.interp(d, knots, at_knots) - np.interp(90.0 + d, zenith, m_std)
+
+
+@functools.lru_cache(maxsize=8)
+def _knot_magnitudes(rates, knots):
+    """The knots (array) and m(δ) − m_std(0) at them, 0 at the first (None without rates):
+    the same for every picture of a mode, so made once (~4 µs of numpy a picture)."""
+    k = np.array(knots, float)
+    k.setflags(write=False)  # shared between calls
+    if rates is None:
+        return k, None
+    at = np.concatenate(([0.0], np.cumsum(np.asarray(rates, float) * np.diff(k))))
+    at.setflags(write=False)
+    return k, at
 
 
 def shadow_height(sun_zenith):
