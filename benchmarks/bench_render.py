@@ -304,6 +304,47 @@ def modes(runs):
         p, q = statistics.median(t["paper"]), statistics.median(t["measured"])
         print(f"  {name:48s} paper {p:7.3f} / {min(t['paper']):7.3f}   measured {q:7.3f} / "
               f"{min(t['measured']):7.3f}   ratio {q / p:4.2f} (of minima {min(t['measured']) / min(t['paper']):4.2f})")
+    mode_parts(runs)
+
+
+def mode_parts(runs):
+    """Where the 800×200 panoramas' difference goes: the compiled loop alone (the pictures'
+    lights made beforehand) and the per-picture setup alone (render._lights: the row terms,
+    the mode's picture terms), each mode interleaved with the other."""
+    import numpy as np
+
+    from evkat import sky
+    from evkat.pictures import render
+
+    print("  where it goes, 800×200 (median / min ms):")
+    for label, zeniths, H in (("θs 30°…79°", range(30, 80), 0.0),
+                              ("θs 92°…104°, 2 km", range(92, 105), 2.0)):
+        scenes = [render._scene(float(z), H, 3.0, 300.0, sky.EARTH) for z in zeniths]
+        rel_az, vz = render._panorama_axes(800, 200, 1.0, 180.0, float(scenes[0].dip))
+        cos_dphi = np.cos(np.radians(rel_az))
+        out = np.empty((200, 800, 3), np.uint8)
+
+        def lights(s, m):
+            return render._lights(s, vz, m, None, None, None, 3.0, 300.0, sky.EARTH, True, False)
+
+        made = {m: [lights(s, m) for s in scenes] for m in ("paper", "measured")}
+
+        def loop(i, m):
+            sun, moon, floor, lobe, _ = made[m][i % len(scenes)]
+            render._panorama_loop(out, True, 2, 300.0, 0.0, True, sun, cos_dphi, True, moon,
+                                  cos_dphi, floor, lobe)
+
+        for part, f in (("loop", loop), ("setup", lambda i, m: lights(scenes[i % len(scenes)], m))):
+            t = {"paper": [], "measured": []}
+            for i in range(runs):
+                for m in t:
+                    t0 = time.perf_counter()
+                    f(i, m)
+                    t[m].append((time.perf_counter() - t0) * 1e3)
+            p, q = (statistics.median(t[m]) for m in ("paper", "measured"))
+            print(f"    {label:20s} {part:6s} paper {p:6.3f} / {min(t['paper']):6.3f}   measured "
+                  f"{q:6.3f} / {min(t['measured']):6.3f}   difference of minima "
+                  f"{min(t['measured']) - min(t['paper']):6.3f}")
 
 
 if __name__ == "__main__":
