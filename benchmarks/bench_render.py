@@ -324,8 +324,12 @@ def mode_parts(runs):
         cos_dphi = np.cos(np.radians(rel_az))
         out = np.empty((200, 800, 3), np.uint8)
 
-        def lights(s, m):
-            return render._lights(s, vz, m, None, None, None, 3.0, 300.0, sky.EARTH, True, False)
+        def lights(s, m):  # as panorama() calls it for a toned picture without objects
+            try:
+                return render._lights(s, vz, m, None, None, None, 3.0, 300.0, sky.EARTH, True,
+                                      scene_used=False)
+            except TypeError:  # an older tree, whose _lights always returned the scene
+                return render._lights(s, vz, m, None, None, None, 3.0, 300.0, sky.EARTH, True)
 
         made = {m: [lights(s, m) for s in scenes] for m in ("paper", "measured")}
 
