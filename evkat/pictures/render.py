@@ -753,7 +753,7 @@ def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, a
         t = measured.picture_terms(float(scene.sun_zenith), view_zenith, params=params,
                                    scene=scene, **air)
         if exposed and t.exposure != 1.0:
-            W3 = float(np.float64(W3 * t.exposure))
+            W3 = W3 * t.exposure
             if scene_used:
                 shown = dataclasses.replace(scene, W3=np.float64(W3))
             t = t._replace(gain=t.gain / t.exposure, row_floor=t.row_floor / t.exposure)

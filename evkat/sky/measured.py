@@ -214,7 +214,7 @@ def _zenith_F(scene):
     :func:`~evkat.sky.paper.row_terms`, :func:`~evkat.sky.paper.cos_incidence` and
     :func:`~evkat.sky.paper.pixel_indicatrix` at θv = 0, Δφ = 0, with their compiled kernels
     called directly: the same values, without a Rows and the checks of angles that are 0 here
-    (~13 → ~7 µs for a picture's scene, which a twilight picture above sea level pays twice).
+    (~14 → ~9 µs for a picture's scene, which a twilight picture above sea level pays twice).
     """
     s = scene
     _, _, _, V2, zr, _, _, _, FR, FM, TA = paper._row_terms_array(
@@ -487,7 +487,8 @@ def moonlight_picture_terms(moon_zenith, moon_magnitude, view_zenith, picture_W3
     paper's F of the Moon's scene, in the units of a picture whose paper W3 is ``picture_W3``
     (the Sun's scene's, so that the two sources share one exposure): the gain
     g_c·(W3m − 10⁻⁵)/W3·10^(−0.4·(V_moon − V_sun))·C_c, the row shape m0(θv)^a·e^(−ℓ(θm)), the
-    lobe about the Moon by :func:`lobe_factor`, no floor (the whole sky's floor is counted once, apart).
+    lobe about the Moon by :func:`lobe_factor`, no floor (the whole sky's floor is counted once,
+    apart).
     ``scene``: the paper's scene of the Moon as the source, if the caller has it."""
     if scene is None:
         scene = paper.scene_terms(moon_zenith, altitude_km=altitude_km, turbidity=turbidity,
@@ -565,16 +566,16 @@ def lobe_polynomial(b, c, d):
 
     Why two halves in w: γ = 2·asin(w/√2) is analytic in w except at w = √2, so on each half
     (w ≤ 1) the interpolants converge fast (2.1e-7 at degree 10, 3.6e-8 at 12 for
-    :data:`MEASURED`), where
-    one polynomial in √(1 − cos γ) stalls at 3e-5 (the branch point at γ = 180° sits on its
-    interval's end) and one in cos γ at 1e-2 (the branch point at γ = 0 is 0.034 from the
-    15° end). And why w at all: one square root and Horner's rule are vectorisable arithmetic
-    without an arccos, where the renderer's loops would otherwise read a table (a gather the
-    compiler does not vectorise) or call acos and exp (scalar libm calls: numba has no SVML).
+    :data:`MEASURED`), where one polynomial in √(1 − cos γ) stalls at 3e-5 (degree 16: the
+    branch point at γ = 180° sits on its interval's end) and one in cos γ is still 9e-4 at
+    degree 16 (the branch point at γ = 0 is 0.034 from the 15° end). And why w at all: one
+    square root and Horner's rule are vectorisable arithmetic without an arccos, where the
+    renderer's loops would otherwise read a table (a gather the compiler does not vectorise)
+    or call acos and exp (scalar libm calls: numba has no SVML).
 
-    Checked when made against the formula at 20 001 angles, evaluated as :func:`lobe_factor`
-    does (its float32 square root included): an error above :data:`LOBE_POLYNOMIAL_TOLERANCE`
-    (coefficients far from any fit) is an EvkatError."""
+    Checked when made against the formula at 20 001 angles and both ends, evaluated as
+    :func:`lobe_factor` does (its float32 square root included): an error above
+    :data:`LOBE_POLYNOMIAL_TOLERANCE` (coefficients far from any fit) is an EvkatError."""
     from numpy.polynomial import Chebyshev, Polynomial, polynomial
 
     def exact(cos_g):
@@ -602,15 +603,14 @@ def lobe_polynomial(b, c, d):
 @njit(inline="always", cache=True)
 def lobe_factor(poly, cos_gamma):
     """The (unnormalised) lobe factor exp ℓ(γ′) at cos γ from :attr:`PictureTerms.lobe`
-    (:func:`lobe_polynomial`): cos γ held at cos 15° within 15° of the source, w = √(1 − |cos γ′|),
-    then Horner's rule on the half's coefficients, written out so that the compiled loops
-    vectorise it (the half chosen per coefficient: a blend, no branch; constant indices, as a tuple
-    indexed at run time is not vectorised). The square root is
-    float32's: the per-pixel kernel's own square root and three divisions already keep the
-    divider busy, and a float64 one cost as much again (a test loop of 800×200's half: 0.206 ms
-    without a lobe, 0.246 with this one, 0.282 with a float64 root and the old arccos); its
-    error (relative 1e-7 in w) moves the lobe by under 3e-8, counted in the check of
-    :func:`lobe_polynomial`. To 2.1e-7 of the formula for :data:`MEASURED`, under
+    (:func:`lobe_polynomial`): cos γ held at cos 15° within 15° of the source,
+    w = √(1 − |cos γ′|), then Horner's rule on the half's coefficients, written out so that the
+    compiled loops vectorise it (the half chosen per coefficient: a blend, no branch). The
+    square root is float32's: the per-pixel kernel's own square root and three divisions
+    already keep the divider busy, and a float64 one cost as much again (a test loop of
+    800×200's half: 0.206 ms without a lobe, 0.246 with this one, 0.282 with the old float64
+    arccos); its error (relative 1e-7 in w) moves the lobe by under 3e-8, counted in the check
+    of :func:`lobe_polynomial`. To 2.1e-7 of the formula for :data:`MEASURED`, under
     :data:`LOBE_POLYNOMIAL_TOLERANCE` for any coefficients :func:`lobe_polynomial` accepts."""
     cg = min(max(cos_gamma, -1.0), LOBE_INNER_COS)
     w = float(math.sqrt(np.float32(1.0 - abs(cg))))
