@@ -14,7 +14,8 @@ float HDR panorama and full-sphere environment map (time and peak resident memor
 fresh process), the array path (sky.indicatrix on the same pixels: numpy row terms, the per-pixel kernel as a gufunc) for comparison, float32
 against float64 output, and numba's costs: import time, first call with an empty cache
 (compilation) and first call with the cache filled; the whole night sky against the Sun-only
-picture (``--moonlight-only``: that alone). Last, the measured-sky mode against the paper's
+picture (``--moonlight-only``: that alone). Last, the measured-sky mode against the paper's,
+with where the 800×200 difference goes (the compiled loop alone, the per-picture setup alone)
 (``--modes-only``: that alone).
 """
 
