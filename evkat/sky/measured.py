@@ -177,15 +177,27 @@ def twilight_offset(sun_zenith, rates, knots=TWILIGHT_KNOTS):
     held beyond 18°).
     ``rates`` None: 0 (the paper's curve).
     """
-    knots = np.asarray(knots, float)
-    # np.minimum/np.maximum and np.concatenate: np.clip's and np.r_'s values, ~10 µs less for
-    # the one Sun of a picture.
+    knots, at_knots = _knot_magnitudes(None if rates is None else tuple(map(float, rates)),
+                                       tuple(map(float, knots)))
+    # np.minimum/np.maximum: np.clip's values, ~5 µs less for the one Sun of a picture.
     d = np.minimum(np.maximum(np.asarray(sun_zenith, float) - 90.0, 0.0), knots[-1])
     if rates is None:
         return np.zeros(d.shape)
-    at_knots = np.concatenate(([0.0], np.cumsum(np.asarray(rates, float) * np.diff(knots))))
     zenith, m_std = _standard_table(90.0 + float(knots[-1]))
     return m_std[0] + np.interp(d, knots, at_knots) - np.interp(90.0 + d, zenith, m_std)
+
+
+@functools.lru_cache(maxsize=8)
+def _knot_magnitudes(rates, knots):
+    """The knots (array) and m(δ) − m_std(0) at them, 0 at the first (None without rates):
+    the same for every picture of a mode, so made once (~4 µs of numpy a picture)."""
+    k = np.array(knots, float)
+    k.setflags(write=False)  # shared between calls
+    if rates is None:
+        return k, None
+    at = np.concatenate(([0.0], np.cumsum(np.asarray(rates, float) * np.diff(k))))
+    at.setflags(write=False)
+    return k, at
 
 
 def shadow_height(sun_zenith):
@@ -197,9 +209,21 @@ def shadow_height(sun_zenith):
 
 def _zenith_F(scene):
     """The paper's F at the zenith per channel (S + (3,)). It does not read W3, so a scene and
-    its :func:`without_nightglow` share it (a picture computes it once for both)."""
-    rows = paper.row_terms(scene, np.zeros(scene.sun_zenith.shape), checked=False)
-    return paper.pixel_indicatrix(scene, rows, paper.cos_incidence(scene, rows, 0.0))
+    its :func:`without_nightglow` share it (a picture computes it once for both).
+
+    :func:`~evkat.sky.paper.row_terms`, :func:`~evkat.sky.paper.cos_incidence` and
+    :func:`~evkat.sky.paper.pixel_indicatrix` at θv = 0, Δφ = 0, with their compiled kernels
+    called directly: the same values, without a Rows and the checks of angles that are 0 here
+    (~14 → ~9 µs for a picture's scene, which a twilight picture above sea level pays twice).
+    """
+    s = scene
+    _, _, _, V2, zr, _, _, _, FR, FM, TA = paper._row_terms_array(
+        np.zeros(s.sun_zenith.shape), s.altitude_km, s.dip, s.msR, s.msM, s.W1, s.W2, s.V0,
+        s.V2_scale, s.CR, s.CM, s.R, s.M, s.TO)
+    z = zr * (np.pi / 180.0)
+    c = np.minimum(np.maximum(s.sin_sun * np.sin(z) + s.cos_sun * np.cos(z), -1.0), 1.0)
+    return paper._pixel_F_array(c, np.minimum(V2, paper.NO_SHADOW), FR, FM, TA, s.g, s.d, s.MH,
+                                s.Z, s.CTG)
 
 
 def _zenith_channels(scene, F=None):
@@ -208,16 +232,17 @@ def _zenith_channels(scene, F=None):
     return paper.absolute_luminance(scene, _zenith_F(scene) if F is None else F)
 
 
-def altitude_factor(scene, sea_level, *, zenith=None):
+def altitude_factor(scene, sea_level=None, *, zenith=None, sea_zenith=None):
     """Correction 2, per channel (S + (3,)): (Lz(H = 0)/Lz(H))^w, w = min(h/H, 1), h the shadow
     height (:func:`shadow_height`); 1 in daylight and at sea level. ``scene`` and ``sea_level``
     are the scattered-light scenes (no nightglow) at the observer's altitude and at 0 km;
-    ``zenith``: Lz(H), ``scene``'s zenith channels, if the caller has them."""
+    ``zenith``, ``sea_zenith``: Lz(H) and Lz(0), their zenith channels, if the caller has them
+    (then only ``scene``'s Sun and altitude are read, and ``sea_level`` is not needed)."""
     H = scene.altitude_km
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.where(H > 0.0, np.minimum(shadow_height(scene.sun_zenith) / H, 1.0), 0.0)
         own = _zenith_channels(scene) if zenith is None else zenith
-        ratio = _zenith_channels(sea_level) / own
+        ratio = (_zenith_channels(sea_level) if sea_zenith is None else sea_zenith) / own
         ratio = np.where(np.isfinite(ratio) & (ratio > 0.0), ratio, 1.0)
     return ratio ** w[..., None]
 
@@ -351,19 +376,28 @@ def moonlight_channels(moon_zenith, view_zenith, delta_azimuth, moon_magnitude, 
 # For pictures: the mode as per-row and per-picture terms on top of the paper's F
 
 
-#: Degree of the lobe's polynomial in γ (:func:`lobe_polynomial`).
-LOBE_DEGREE = 16  # lobe_factor's Horner steps are written out for exactly this degree
-#: Largest relative error allowed of that polynomial against the formula (checked when made).
-LOBE_POLYNOMIAL_TOLERANCE = 1e-7
+#: Degree of each of the lobe's two polynomials in w = √(1 − |cos γ′|) (:func:`lobe_polynomial`).
+LOBE_DEGREE = 10  # lobe_factor's Horner steps are written out for exactly this degree
+#: Length of :attr:`PictureTerms.lobe`: the coefficients of the two polynomials.
+LOBE_TERMS = 2 * (LOBE_DEGREE + 1)
+#: Largest relative error allowed of the pictures' lobe against the formula (checked when made):
+#: 100 times below what rounding the fitted coefficients to 4 decimals moves the lobe by (5e-5)
+#: and 8 000 times below an 8-bit step (4e-3), so the pictures still equal the array API to 1e-6.
+#: Degree 10 (2.1e-7 for MEASURED) rather than 12 (3.6e-8, which met 1e-7): the 800×200 loop
+#: 0.550 → 0.530 ms (the 22 coefficients, not 26, leave the vector registers to the kernel).
+LOBE_POLYNOMIAL_TOLERANCE = 5e-7
 
 
 class PictureTerms(NamedTuple):
     """The measured mode for one picture (one scene), on top of the paper's indicatrix F:
 
-    F_measured,c = F_c·row_gain[k, c]·lobe(cos γ) + row_floor[k]
+    F_measured,c = F_c·gain[c]·row_shape[k]·lobe(cos γ) + row_floor[k]
 
     in the paper's indicatrix units (luminance / (1e4·W3), W3 the paper's), for the rows k of
-    the view zenith angles given; lobe(cos γ) by :func:`lobe_factor` of ``lobe``.
+    the view zenith angles given; lobe(cos γ) by :func:`lobe_factor` of ``lobe``. The gain
+    per channel is scene-wide (corrections 2, 3, 4 and the floor's bookkeeping) and the row's
+    shape one number (5 and the lobe's normalisation): a renderer carries 3 + 1 numbers per
+    row, not 3 per row (:attr:`row_gain` is their product).
 
     ``exposure``: the mode's own brightness scale relative to the paper's, s = Lz,measured /
     Lz,paper (photometric zenith luminances of the Sun's sky, each with its own floor; colour
@@ -372,10 +406,16 @@ class PictureTerms(NamedTuple):
     mode's twilight (corrections 2, 3) does not, and F over the paper's W3 alone would brighten
     for minutes after sunset."""
 
-    row_gain: np.ndarray  # (n, 3)
+    gain: np.ndarray  # (3,)
+    row_shape: np.ndarray  # (n,)
     row_floor: np.ndarray  # (n,)
-    lobe: tuple  # (LOBE_DEGREE + 1,) floats: lobe_polynomial of the coefficients
+    lobe: tuple  # (LOBE_TERMS,) floats: lobe_polynomial of the coefficients
     exposure: float = 1.0
+
+    @property
+    def row_gain(self) -> np.ndarray:
+        """gain[c]·row_shape[k], (n, 3)."""
+        return self.gain[None, :] * self.row_shape[:, None]
 
 
 def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, ozone_du=300.0,
@@ -401,16 +441,22 @@ def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, oz
     Fz = _zenith_F(scene)  # the zenith's F, for correction 2 and the exposure alike
     if params.altitude_twilight and float(scene.altitude_km) > 0.0 and ts > 90.0:
         sea = paper.scene_terms(ts, altitude_km=0.0, **air)
-        own = without_nightglow(scene) if params.floor else scene
-        bright = bright * altitude_factor(own, without_nightglow(sea) if params.floor else sea,
-                                          zenith=_zenith_channels(own, Fz))
+
+        def scattered_zenith(s, F):
+            # 1e4·W3·F of the scattered light: W3 without its nightglow constant with the mode's
+            # own floor, as without_nightglow gives it, without building two more Scenes (~8 µs
+            # each).
+            W = float(s.W3)
+            return 1e4 * (max(W - NIGHTGLOW_W3, 0.0) if params.floor else W) * F
+
+        bright = bright * altitude_factor(scene, zenith=scattered_zenith(scene, Fz),
+                                          sea_zenith=scattered_zenith(sea, _zenith_F(sea)))
     gain = np.asarray(params.gains, float) * bright
     shape, floor = _rows(tv, float(scene.altitude_km), turbidity, ozone_du, params)
-    row_gain = gain[None, :] * (shape * _lobe_norm(ts, params))[:, None]
     row_floor = floor / (1e4 * W3) if params.floor else np.zeros(tv.shape)
     zenith_floor = (_zenith_floor(float(scene.altitude_km), float(turbidity), float(ozone_du),
                                   float(params.floor_zenith_mag)) if params.floor else 0.0)
-    return PictureTerms(np.ascontiguousarray(row_gain), np.ascontiguousarray(row_floor),
+    return PictureTerms(gain, shape * _lobe_norm(ts, params), row_floor,
                         lobe_polynomial(*(float(v) for v in params.lobe)),
                         exposure_scale(scene, bright, zenith_floor,
                                        zenith=_zenith_channels(scene, Fz)))
@@ -439,9 +485,10 @@ def moonlight_picture_terms(moon_zenith, moon_magnitude, view_zenith, picture_W3
                             params=MEASURED, scene=None) -> PictureTerms:
     """:class:`PictureTerms` of the mode's moonlight (:func:`moonlight_channels`) on top of the
     paper's F of the Moon's scene, in the units of a picture whose paper W3 is ``picture_W3``
-    (the Sun's scene's, so that the two sources share one exposure): per row
-    g_c·m0(θv)^a·e^(−ℓ(θm))·(W3m − 10⁻⁵)/W3·10^(−0.4·(V_moon − V_sun))·C_c, the lobe about the
-    Moon by :func:`lobe_factor`, no floor (the whole sky's floor is counted once, apart).
+    (the Sun's scene's, so that the two sources share one exposure): the gain
+    g_c·(W3m − 10⁻⁵)/W3·10^(−0.4·(V_moon − V_sun))·C_c, the row shape m0(θv)^a·e^(−ℓ(θm)), the
+    lobe about the Moon by :func:`lobe_factor`, no floor (the whole sky's floor is counted once,
+    apart).
     ``scene``: the paper's scene of the Moon as the source, if the caller has it."""
     if scene is None:
         scene = paper.scene_terms(moon_zenith, altitude_km=altitude_km, turbidity=turbidity,
@@ -450,9 +497,8 @@ def moonlight_picture_terms(moon_zenith, moon_magnitude, view_zenith, picture_W3
     gain = (np.asarray(params.gains, float) * MOON_COLOUR * float(moon_sun_ratio(moon_magnitude))
             * max(float(scene.W3) - NIGHTGLOW_W3, 0.0) / float(picture_W3))
     shape, _ = _rows(tv, float(scene.altitude_km), turbidity, ozone_du, params)
-    row_gain = gain[None, :] * (shape * _lobe_norm(float(scene.sun_zenith), params))[:, None]
-    return PictureTerms(np.ascontiguousarray(row_gain), np.zeros(tv.shape),
-                        lobe_polynomial(*(float(v) for v in params.lobe)))
+    return PictureTerms(gain, shape * _lobe_norm(float(scene.sun_zenith), params),
+                        np.zeros(tv.shape), lobe_polynomial(*(float(v) for v in params.lobe)))
 
 
 @functools.lru_cache(maxsize=16)
@@ -498,83 +544,93 @@ def _lobe_norm(source_zenith, params):
 
 
 _INNER_RAD = math.radians(LOBE_INNER_DEG)
-#: γ′ (radians, 15°…180°) to the polynomial's variable u = (2γ′ − (π + γ0))/(π − γ0), −1…1.
-_U_SCALE, _U_SHIFT = 2.0 / (math.pi - _INNER_RAD), (math.pi + _INNER_RAD) / (math.pi - _INNER_RAD)
+#: √(1 − cos 15°): the smallest w on the Sun's side (γ′ ≥ 15°).
+_INNER_W = math.sqrt(1.0 - LOBE_INNER_COS)
+
+
+def _lobe_w(cos_gamma):
+    """w = √(1 − |cos γ′|), cos γ′ = min(cos γ, cos 15°), as :func:`lobe_factor` computes it:
+    the square root in float32 (numpy arrays; the variable of :func:`lobe_polynomial`)."""
+    cg = np.minimum(np.clip(np.asarray(cos_gamma, float), -1.0, 1.0), LOBE_INNER_COS)
+    return cg, np.sqrt((1.0 - np.abs(cg)).astype(np.float32)).astype(np.float64)
 
 
 @functools.lru_cache(maxsize=8)
 def lobe_polynomial(b, c, d):
-    """The unnormalised lobe exp ℓ(γ′) (:func:`shape_factor`), γ′ = max(γ, 15°), as a polynomial
-    of degree :data:`LOBE_DEGREE` in u = (2γ′ − (π + γ0))/(π − γ0) (γ0 = 15°, radians): the
-    Chebyshev interpolant of the formula (numpy.polynomial.chebyshev.chebinterpolate, smooth and
-    entire in γ, so it converges fast: about 2e-8 at degree 16 for :data:`MEASURED`), in power
-    form, lowest coefficient first. Checked against the formula at 20 001 angles when made: an
-    error above :data:`LOBE_POLYNOMIAL_TOLERANCE` (coefficients far from any fit) is an
-    EvkatError. Why a polynomial: it is vectorisable arithmetic, where the renderer's loops
-    would otherwise read a table (a gather the compiler does not vectorise) or call acos and
-    exp (scalar libm calls here: numba has no SVML); :func:`lobe_factor` evaluates it."""
-    from numpy.polynomial import chebyshev, polynomial
+    """The unnormalised lobe exp ℓ(γ′) (:func:`shape_factor`), γ′ = max(γ, 15°), as two
+    polynomials of degree :data:`LOBE_DEGREE` in w = √(1 − |cos γ′|): one for the Sun's half of
+    the sky (cos γ′ ≥ 0, w = √(1 − cos γ′) = √2·sin(γ′/2), 15° ≤ γ′ ≤ 90°), one for the
+    anti-Sun's (cos γ′ < 0, w = √(1 + cos γ′) = √2·cos(γ′/2)), each the Chebyshev interpolant
+    of the formula on its interval (numpy.polynomial.Chebyshev.interpolate) in power form in w,
+    lowest coefficient first; :data:`LOBE_TERMS` floats, the Sun's half first.
 
-    def exact(u):
-        g = (u + _U_SHIFT) / _U_SCALE
+    Why two halves in w: γ = 2·asin(w/√2) is analytic in w except at w = √2, so on each half
+    (w ≤ 1) the interpolants converge fast (2.1e-7 at degree 10, 3.6e-8 at 12 for
+    :data:`MEASURED`), where one polynomial in √(1 − cos γ) stalls at 3e-5 (degree 16: the
+    branch point at γ = 180° sits on its interval's end) and one in cos γ is still 9e-4 at
+    degree 16 (the branch point at γ = 0 is 0.034 from the 15° end). And why w at all: one
+    square root and Horner's rule are vectorisable arithmetic without an arccos, where the
+    renderer's loops would otherwise read a table (a gather the compiler does not vectorise)
+    or call acos and exp (scalar libm calls: numba has no SVML).
+
+    Checked when made against the formula at 20 001 angles and both ends, evaluated as
+    :func:`lobe_factor` does (its float32 square root included): an error above
+    :data:`LOBE_POLYNOMIAL_TOLERANCE` (coefficients far from any fit) is an EvkatError."""
+    from numpy.polynomial import Chebyshev, Polynomial, polynomial
+
+    def exact(cos_g):
+        g = np.maximum(np.arccos(np.clip(cos_g, -1.0, 1.0)), _INNER_RAD)
         return np.exp(b * np.cos(g) + d * np.cos(g) ** 2 - c * np.exp(-np.degrees(g) / AUREOLE_SCALE_DEG))
 
-    coef = chebyshev.cheb2poly(chebyshev.chebinterpolate(exact, LOBE_DEGREE))
-    u = np.linspace(-1.0, 1.0, 20001)
-    err = float(np.max(np.abs(polynomial.polyval(u, coef) / exact(u) - 1.0)))
+    def power(f, lo):
+        cheb = Chebyshev.interpolate(f, LOBE_DEGREE, domain=[lo, 1.0])
+        return cheb.convert(kind=Polynomial, domain=[-1.0, 1.0]).coef  # power series in w
+
+    sun = power(lambda w: exact(1.0 - w * w), _INNER_W)
+    anti = power(lambda w: exact(w * w - 1.0), 0.0)
+    x = np.r_[np.cos(np.linspace(0.0, math.pi, 20001)), -1.0, 1.0]
+    cg, w = _lobe_w(x)
+    got = np.where(cg >= 0.0, polynomial.polyval(w, sun), polynomial.polyval(w, anti))
+    with np.errstate(over="ignore", invalid="ignore"):
+        err = float(np.max(np.abs(got / exact(x) - 1.0)))
     if not err <= LOBE_POLYNOMIAL_TOLERANCE:
         raise EvkatError(f"lobe coefficients {(b, c, d)} are too steep for the pictures' lobe "
                          f"polynomial (error {err:.1e}); allowed: an error of at most "
                          f"{LOBE_POLYNOMIAL_TOLERANCE:g}")
-    return tuple(float(v) for v in coef)
-
-
-@njit(inline="always", cache=True)
-def _acos(x):
-    """arccos x, radians, for −1 ≤ x ≤ 1, in vectorisable arithmetic: Abramowitz & Stegun
-    (1964) 4.4.46, arccos |x| = √(1 − |x|)·Σ a_k·|x|^k, |error| ≤ 2e-8, and π − that for x < 0."""
-    a = abs(x)
-    p = -0.0012624911
-    p = p * a + 0.0066700901
-    p = p * a - 0.0170881256
-    p = p * a + 0.0308918810
-    p = p * a - 0.0501743046
-    p = p * a + 0.0889789874
-    p = p * a - 0.2145988016
-    p = p * a + 1.5707963050
-    r = math.sqrt(1.0 - a) * p
-    return r if x >= 0.0 else math.pi - r
+    return tuple(float(v) for v in np.r_[sun, anti])
 
 
 @njit(inline="always", cache=True)
 def lobe_factor(poly, cos_gamma):
     """The (unnormalised) lobe factor exp ℓ(γ′) at cos γ from :attr:`PictureTerms.lobe`
-    (:func:`lobe_polynomial`): γ by :func:`_acos`, held at 15° within 15° of the source, then
-    Horner's rule, written out so that the compiled loops vectorise it. To about 5e-8 of the
-    formula (the polynomial's 2e-8 and the arccos's 2e-8 rad times dℓ/dγ ≤ 1.5)."""
-    g = max(_acos(min(max(cos_gamma, -1.0), 1.0)), _INNER_RAD)
-    u = g * _U_SCALE - _U_SHIFT
-    p = poly[16]
-    p = p * u + poly[15]
-    p = p * u + poly[14]
-    p = p * u + poly[13]
-    p = p * u + poly[12]
-    p = p * u + poly[11]
-    p = p * u + poly[10]
-    p = p * u + poly[9]
-    p = p * u + poly[8]
-    p = p * u + poly[7]
-    p = p * u + poly[6]
-    p = p * u + poly[5]
-    p = p * u + poly[4]
-    p = p * u + poly[3]
-    p = p * u + poly[2]
-    p = p * u + poly[1]
-    return p * u + poly[0]
+    (:func:`lobe_polynomial`): cos γ held at cos 15° within 15° of the source,
+    w = √(1 − |cos γ′|), then Horner's rule on the half's coefficients, written out so that the
+    compiled loops vectorise it (the half chosen per coefficient: a blend, no branch). The
+    square root is float32's: the per-pixel kernel's own square root and three divisions
+    already keep the divider busy, and a float64 one cost as much again (a test loop of
+    800×200's half: 0.206 ms without a lobe, 0.246 with this one, 0.282 with the old float64
+    arccos); its error (relative 1e-7 in w) moves the lobe by under 3e-8, counted in the check
+    of :func:`lobe_polynomial`. To 2.1e-7 of the formula for :data:`MEASURED`, under
+    :data:`LOBE_POLYNOMIAL_TOLERANCE` for any coefficients :func:`lobe_polynomial` accepts."""
+    cg = min(max(cos_gamma, -1.0), LOBE_INNER_COS)
+    w = float(math.sqrt(np.float32(1.0 - abs(cg))))
+    sun = cg >= 0.0  # else the anti-Sun's half: the second 11 coefficients
+    p = poly[10] if sun else poly[21]
+    p = p * w + (poly[9] if sun else poly[20])
+    p = p * w + (poly[8] if sun else poly[19])
+    p = p * w + (poly[7] if sun else poly[18])
+    p = p * w + (poly[6] if sun else poly[17])
+    p = p * w + (poly[5] if sun else poly[16])
+    p = p * w + (poly[4] if sun else poly[15])
+    p = p * w + (poly[3] if sun else poly[14])
+    p = p * w + (poly[2] if sun else poly[13])
+    p = p * w + (poly[1] if sun else poly[12])
+    return p * w + (poly[0] if sun else poly[11])
 
 
-# The written-out Horner steps above read poly[16] … poly[0]: a different degree must rewrite them.
-assert LOBE_DEGREE == 16, "lobe_factor's Horner steps are written for degree 16"
+# The written-out Horner steps above read poly[10] … poly[0] and poly[21] … poly[11]: a
+# different degree must rewrite them.
+assert LOBE_DEGREE == 10, "lobe_factor's Horner steps are written for degree 10"
 
 
 # ---------------------------------------------------------------------------------------------
