@@ -265,12 +265,17 @@ def test_tone_map_refuses_non_finite_input():
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(15.0, 88.0), st.floats(0.0, 360.0), st.floats(2.0, 10.0))
+@given(st.floats(15.0, 87.0), st.floats(0.0, 360.0), st.floats(2.0, 10.0))
 def test_daylight_sun_column_and_row_hold_the_brightest_pixel(sun_zenith, sun_azimuth, turbidity):
     # With aerosols (T ≥ 2) the aureole makes the Sun's surroundings the brightest sky. Without
     # them (T ≈ 1: MH = 0, no aureole) that holds only if a pixel falls on the 0.26° disc;
     # otherwise the Rayleigh horizon wins (θs = 50°, T = 1: the anti-solar horizon, F·L 0.7869
     # against 0.7865 below the Sun), so T = 1 is not a daylight case for this property.
+    # Nor is a Sun within 3° of the horizon in very turbid air: there the aureole is
+    # extinguished along the view and the Sun's vertical is nearly flat, its broad maximum some
+    # degrees above the Sun (θs = 87.25°, T = 10: 8.6° above, L 1.278 against 1.267 a row above
+    # the Sun; 4 of 561 (θs, T) on a 0.25° × 0.5 grid from 80° fail, all θs ≥ 87.25°, T ≥ 9;
+    # none of 2 501 from 84° to 87°, every 0.05° and 0.25 in T).
     w, h = 800, 200
     L = render.panorama(sun_zenith, sun_azimuth, width=w, height=h, turbidity=turbidity,
                         tone=None) @ sky.LUMA_WEIGHTS
