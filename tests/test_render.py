@@ -275,7 +275,7 @@ def test_daylight_sun_column_and_row_hold_the_brightest_pixel(sun_zenith, sun_az
     # extinguished along the view and the Sun's vertical is nearly flat, its broad maximum some
     # degrees above the Sun (θs = 87.25°, T = 10: 8.6° above, L 1.278 against 1.267 a row above
     # the Sun; 4 of 561 (θs, T) on a 0.25° × 0.5 grid from 80° fail, all θs ≥ 87.25°, T ≥ 9;
-    # none of 2 501 from 84° to 87°, every 0.05° and 0.25 in T).
+    # none of 2 013 from 84° to 87°, every 0.05° and 0.25 in T).
     w, h = 800, 200
     L = render.panorama(sun_zenith, sun_azimuth, width=w, height=h, turbidity=turbidity,
                         tone=None) @ sky.LUMA_WEIGHTS
