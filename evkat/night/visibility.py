@@ -177,9 +177,12 @@ def visibility(night, *, turbidity=3.0, ozone_du=300.0, altitude_km=None, sqm=No
     apparent = refracted(el, h)
     table = transmittance_table(alt, turbidity, ozone_du)
     dimmed = vmag - 2.5 * np.log10(transmittance(np.clip(90.0 - el, 0.0, None), table)[..., 1])
-    L = sky_luminance(tarr, apparent, az, lat, lon, h, altitude_km=alt, turbidity=turbidity,
-                      ozone_du=ozone_du, sqm=sqm, bortle=bortle, model=model)
-    limit = vision.limiting_magnitude(L, field_factor)
+    # The zenith is one more direction of the same call: the Sun and the Moon are computed
+    # once for the night's times, not once for the objects and again for the zenith.
+    L = sky_luminance(tarr, np.column_stack([apparent, np.full(len(times), 90.0)]),
+                      np.column_stack([az, np.zeros(len(times))]), lat, lon, h, altitude_km=alt,
+                      turbidity=turbidity, ozone_du=ozone_du, sqm=sqm, bortle=bortle, model=model)
+    limit = vision.limiting_magnitude(L[:, :-1], field_factor)
     seen = (apparent > 0.0) & (dimmed < limit)
 
     middle = len(times) // 2
@@ -192,10 +195,7 @@ def visibility(night, *, turbidity=3.0, ozone_du=300.0, altitude_km=None, sqm=No
             times[ev[0]] if ev.size else None, times[middle + mo[-1]] if mo.size else None,
             bool(seen[0, k]), bool(seen[-1, k])))
 
-    zen = sky_luminance(tarr, np.full((len(times), 1), 90.0), np.zeros((len(times), 1)), lat, lon,
-                        h, altitude_km=alt, turbidity=turbidity, ozone_du=ozone_du, sqm=sqm,
-                        bortle=bortle, model=model)[:, 0]
-    zenith_limit = vision.limiting_magnitude(zen, field_factor)
+    zenith_limit = vision.limiting_magnitude(L[:, -1], field_factor)
 
     dusk = []
     for event in ("civil_dusk", "nautical_dusk"):
