@@ -358,6 +358,63 @@ def test_a_failure_midway_leaves_the_earlier_report_and_no_temporary_folder(tmp_
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
 
+@pytest.fixture(scope="module")
+def night_sky_now():
+    """A real night's sky at Greenwich and a "now" inside its curve."""
+    from evkat.astro.sites import get_site
+    from evkat.night.service import night_sky
+
+    result = night_sky(get_site("greenwich"), date=dt.date(2026, 12, 14))
+    return result, result.curve.local[400]
+
+
+def _plot(result, now):
+    return dict(now=now, dark_windows=result.dark_windows,
+                limit=(result.seen.times, result.seen.zenith_limit))
+
+
+def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_now):
+    from evkat.night import plots
+    from evkat.night.figure_process import FigureProcess
+
+    result, now = night_sky_now
+    with FigureProcess() as figure:
+        assert figure.submit(result.curve, **_plot(result, now))
+        png = figure.result()
+    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)))
+    assert png is not None and png == here
+    assert Image.open(__import__("io").BytesIO(png)).size == (1210, 962)
+
+
+def test_a_second_process_that_died_leaves_the_figure_to_this_one(night_sky_now, tmp_path):
+    """Killed before the job is sent, or after: the report is complete either way, with the
+    figure drawn here (the same bytes)."""
+    from evkat.night import plots, report
+    from evkat.night.figure_process import FigureProcess
+
+    result, now = night_sky_now
+    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)))
+    for when in ("before", "after"):
+        class Dying(FigureProcess):
+            def submit(self, curve, **kw):
+                if when == "before":
+                    self._proc.kill()
+                    self._proc.wait()
+                sent = super().submit(curve, **kw)
+                if when == "after":
+                    self._proc.kill()
+                assert sent is True  # the sender finds out, not submit
+                return sent
+
+        with Dying() as figure:
+            out = report.write_report(tmp_path / when, site=result.events.site,
+                                      night=result.events, curve=result.curve, air=result.air,
+                                      now=now, dark_windows=result.dark_windows, seen=result.seen,
+                                      figure=figure)
+        assert (out / "zenith.png").read_bytes() == here
+        assert sorted(p.name for p in out.iterdir())[-2:] == ["zenith.csv", "zenith.png"]
+
+
 # --------------------------------------------------------------------------------------------
 # Where the report and the plot cannot be written, and what a report folder may hold
 

@@ -3,6 +3,7 @@ sunrise, the Moon — as a table or one JSON object."""
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from .common import (add_atmosphere_arguments, add_darkness_arguments, add_display_arguments,
@@ -61,18 +62,25 @@ def tonight(args):
     """For ``evkat tonight``: the night (:class:`evkat.night.service.NightSky`) the arguments
     ask for and, unless --no-report, its report; returns (night, report folder or None).
     Every check runs before anything is written."""
-    from ..night.report import check_target, default_folder, moon_rows, write_report
+    from ..night.figure_process import FigureProcess
 
-    site, events = night_from_args(args)
-    target = None
-    if args.report:
-        folder = Path(args.output) if args.output else default_folder(site, events.date)
-        target = check_target(folder)
-    result = sky_from_args(args, events)
-    if target is not None:
-        # "Now" as tonight's date was chosen: the GPS receiver's time with --gps.
-        write_report(target, site=site, night=result.events, curve=result.curve, air=result.air,
-                     now=now_from_args(args)[0], moon_rows=moon_rows(result.events),
-                     dark_windows=result.dark_windows, darkness=result.darkness,
-                     display=getattr(args, "display", "paper"), seen=result.seen)
+    # The report's figure is drawn in a second process, started first: it imports matplotlib
+    # while this one imports numba and computes the night's sky (wall time on two cores, not
+    # CPU time). It writes nothing; leaving the block ends it, also after a refused argument.
+    with FigureProcess() if args.report else contextlib.nullcontext() as figure:
+        from ..night.report import check_target, default_folder, moon_rows, write_report
+
+        site, events = night_from_args(args)
+        target = None
+        if args.report:
+            folder = Path(args.output) if args.output else default_folder(site, events.date)
+            target = check_target(folder)
+        result = sky_from_args(args, events)
+        if target is not None:
+            # "Now" as tonight's date was chosen: the GPS receiver's time with --gps.
+            write_report(target, site=site, night=result.events, curve=result.curve,
+                         air=result.air, now=now_from_args(args)[0],
+                         moon_rows=moon_rows(result.events), dark_windows=result.dark_windows,
+                         darkness=result.darkness, display=getattr(args, "display", "paper"),
+                         seen=result.seen, figure=figure)
     return result, target

@@ -12,6 +12,7 @@ reaches their depressions, and "now".
 from __future__ import annotations
 
 import datetime as _dt
+import io
 from pathlib import Path
 
 # No backend is chosen here (that is the application's switch): figures are made with
@@ -330,7 +331,16 @@ def save_figure(fig: Figure, path) -> Path:
         raise EvkatError(f"cannot write a figure as {path.name!r}; allowed extensions: "
                          + ", ".join(FORMATS))
     # Through a temporary name (evkat.files): an error or interrupt leaves no half-written figure.
-    # PNG at zlib level 1: a third less time than matplotlib's 6 for a file about 10 % larger.
+    if fmt == "png":
+        return files.write_bytes(path, figure_png(fig))
     with files.atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt, **({"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}))
+        fig.savefig(tmp, format=fmt)
     return path
+
+
+def figure_png(fig: Figure) -> bytes:
+    """``fig`` as the bytes of a PNG file (what :func:`save_figure` writes for ``.png``)."""
+    # zlib level 1: a third less time than matplotlib's 6 for a file about 10 % larger.
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
+    return buf.getvalue()

@@ -174,7 +174,7 @@ def render_previews(folder: Path, events, *, turbidity: float, ozone_du: float,
 
 def write_report(folder, *, site, night, curve, air, now: _dt.datetime | None = None,
                  event_rows=None, moon_rows=None, dark_windows=None, darkness=None,
-                 display: str = "paper", seen=None) -> Path:
+                 display: str = "paper", seen=None, figure=None) -> Path:
     """Write tonight's report into ``folder`` (replaced atomically) and return its path.
 
     ``curve`` is the night's :class:`evkat.night.twilight.ZenithCurve`, ``air`` its
@@ -183,22 +183,30 @@ def write_report(folder, *, site, night, curve, air, now: _dt.datetime | None = 
     time (default: the curve's), ``darkness`` its :class:`~evkat.night.service.Darkness`.
     The previews show the stars, planets and Moon, through ``display`` ('paper', 'camera' or
     'eye'); ``seen`` (the night's :class:`evkat.night.visibility.Visibility`) adds the
-    zenith's limiting magnitude to the plot and the sightings to the page.
+    zenith's limiting magnitude to the plot and the sightings to the page. ``figure``: a
+    :class:`evkat.night.figure_process.FigureProcess` to draw the plot while the previews are
+    rendered (else it is drawn here).
     """
-    from .plots import save_figure, zenith_figure
-
     target = check_target(folder)
     if dark_windows is None and curve.moon_elevation is not None:
         dark_windows = curve.dark_windows()
+    plot = dict(now=now, dark_windows=dark_windows,
+                limit=None if seen is None else (seen.times, seen.zenith_limit))
     with files.atomic_folder(target) as tmp:
-        fig = zenith_figure(curve, now=now, dark_windows=dark_windows,
-                            limit=None if seen is None else (seen.times, seen.zenith_limit))
-        save_figure(fig, tmp / "zenith.png")
+        elsewhere = figure is not None and figure.submit(curve, **plot)
+        if not elsewhere:
+            _zenith_png(tmp, curve, plot)
         curve.write_csv(tmp / "zenith.csv")
         kw = dict(turbidity=air.turbidity, ozone_du=air.ozone_du, altitude_km=air.altitude_km,
                   model=curve.model)
         shots = render_previews(tmp, previews(site, night), site=site, sqm=curve.sqm,
                                 display=display, **kw)
+        if elsewhere:
+            png = figure.result()
+            if png is None:  # the second process failed: as without it
+                _zenith_png(tmp, curve, plot)
+            else:
+                files.write_bytes(tmp / "zenith.png", png)
         page = index_html(site=site, night=night, curve=curve, air=air, previews=shots,
                           event_rows=event_rows if event_rows is not None else night_rows(night),
                           moon_rows=moon_rows if moon_rows is not None else [],
@@ -207,6 +215,12 @@ def write_report(folder, *, site, night, curve, air, now: _dt.datetime | None = 
             page = page.replace("</body>", visibility_html(seen) + "</body>", 1)
         files.write_bytes(tmp / "index.html", page.encode("utf-8"))
     return target
+
+
+def _zenith_png(folder: Path, curve, plot: dict) -> None:
+    from .plots import save_figure, zenith_figure
+
+    save_figure(zenith_figure(curve, **plot), folder / "zenith.png")
 
 
 # --------------------------------------------------------------------------------------------

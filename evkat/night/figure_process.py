@@ -1,0 +1,139 @@
+"""The report's zenith figure drawn in a second Python process (:class:`FigureProcess`).
+
+A later ``evkat tonight`` is Python-bound throughout: matplotlib's import (0.25 s) and the
+figure's drawing (0.3 s) on one side, numba's set-up, the night's sky and the 16 previews on
+the other. In a second process the figure's half runs on another core while this one works:
+less wall time, a little more CPU time (a second interpreter and its imports). This module
+imports nothing heavy itself, so the process can be started first.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class FigureProcess:
+    """A second Python process that draws the report's zenith figure while this one renders
+    the previews: ``with FigureProcess() as figure: ... write_report(..., figure=figure)``.
+
+    Started early (before the night's sky is computed), it imports matplotlib meanwhile
+    (0.25 s), then draws the curve :meth:`submit` sends it (0.3 s) and returns the PNG's bytes,
+    the same bytes :func:`evkat.night.plots.figure_png` makes here. Both halves are Python
+    bound, so on two cores a later ``evkat tonight`` takes about that much less wall time; its
+    CPU time grows by the second interpreter's start-up and imports (docs/performance.md,
+    "Later runs, fourth pass"). The process never touches the report's folder: this one writes
+    the file. Where no process can be started (no ``sys.executable``, a frozen application) or
+    it fails, :meth:`result` is None and the figure is drawn here, as without it. Leaving the
+    block ends the process (killed if still running).
+    """
+
+    #: Seconds :meth:`result` waits for the figure before drawing it here instead.
+    TIMEOUT_S = 120.0
+
+    def __init__(self):
+        import subprocess
+        import sys
+
+        self._proc = self._sender = None
+        if not sys.executable or getattr(sys, "frozen", False):
+            return
+        # The same evkat as this process's, whatever the child's sys.path would find first.
+        root = str(Path(__file__).resolve().parent.parent.parent)
+        code = ("import sys; r = sys.argv[1]; r in sys.path or sys.path.insert(0, r); "
+                "from evkat.night.figure_process import serve; sys.exit(serve())")
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-c", code, root],
+                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL)
+        except OSError:
+            self._proc = None
+
+    def submit(self, curve, **kw) -> bool:
+        """Send the process ``curve`` and :func:`~evkat.night.plots.zenith_figure`'s keywords
+        (written by a thread while this one goes on); False if there is no process to draw it
+        or a job was sent already."""
+        import pickle
+        import threading
+
+        if self._proc is None or self._sender is not None:
+            return False
+        try:
+            job = pickle.dumps((curve, kw), protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            self.close()
+            return False
+        # The job (about 130 kB) is more than a pipe holds, and the process reads it only once
+        # its imports are done: a thread writes it, so that this one goes on meanwhile.
+        stdin, self._proc.stdin = self._proc.stdin, None  # communicate() only reads
+        self._sender = threading.Thread(target=_send, args=(stdin, job), daemon=True)
+        self._sender.start()
+        return True
+
+    def result(self) -> bytes | None:
+        """The PNG's bytes once drawn; None if the process failed or took over
+        :attr:`TIMEOUT_S` (then it is ended)."""
+        import subprocess
+
+        if self._proc is None:
+            return None
+        try:
+            if self._sender is not None:
+                self._sender.join(self.TIMEOUT_S)
+            png, _ = self._proc.communicate(timeout=self.TIMEOUT_S)
+        except (subprocess.TimeoutExpired, OSError, ValueError):
+            self.close()
+            return None
+        ok = self._proc.returncode == 0 and png.startswith(b"\x89PNG\r\n\x1a\n")
+        self._proc = None
+        return png if ok else None
+
+    def close(self) -> None:
+        """End the process (killed if it is still running) and reap it."""
+        proc, self._proc = self._proc, None
+        if proc is not None:
+            if proc.poll() is None:
+                proc.kill()  # the sender, if still writing, then fails and ends
+            try:
+                proc.communicate()
+            except (OSError, ValueError):
+                pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _send(stdin, data: bytes) -> None:
+    try:
+        with stdin:
+            stdin.write(data)
+    except (OSError, ValueError):  # the process ended: result() says so
+        pass
+
+
+def serve() -> int:
+    """The second process of :class:`FigureProcess` (its ``main``): read one pickled
+    ``(curve, keywords)`` from stdin, write :func:`evkat.night.plots.zenith_figure`'s PNG to
+    stdout.
+
+    matplotlib (0.25 s) is imported before the job arrives, while the first process is still
+    computing the curve. Stdout carries the PNG only: anything else printed goes to stderr.
+    End of input before a job (the first process needed no figure) exits 0.
+    """
+    import os
+    import pickle
+    import sys
+
+    from .plots import figure_png, zenith_figure
+
+    out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    try:
+        curve, kw = pickle.load(sys.stdin.buffer)
+    except EOFError:
+        return 0
+    out.write(figure_png(zenith_figure(curve, **kw)))
+    out.close()
+    return 0
