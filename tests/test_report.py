@@ -373,6 +373,24 @@ def _plot(result, now):
                 limit=(result.seen.times, result.seen.zenith_limit))
 
 
+def test_the_zenith_figures_panels_share_one_clock(night_sky_now):
+    """The panels are not matplotlib-shared (to spare the upper ones half-hour ticks): they must
+    still show the same span, with the hours at the same places, labelled on the lowest only."""
+    from evkat.night import plots
+
+    result, now = night_sky_now
+    fig = plots.zenith_figure(result.curve, **_plot(result, now))
+    fig.canvas.draw()
+    panels = [a for a in fig.axes if a.get_subplotspec() is not None]
+    assert len(panels) == 3
+    assert len({a.get_xlim() for a in panels}) == 1
+    assert len({tuple(a.get_xticks()) for a in panels}) == 1
+    labels = [[t.get_text() for t in a.get_xticklabels() if t.get_visible() and t.get_text()]
+              for a in panels]
+    assert labels[0] == labels[1] == [] and "00:00" in labels[2]
+    assert len(panels[2].get_xticks(minor=True)) > 0
+
+
 def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_now):
     from evkat.night import plots
     from evkat.night.figure_process import FigureProcess

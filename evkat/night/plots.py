@@ -112,7 +112,7 @@ def zenith_figure(curve, *, now: _dt.datetime | None = None, title: str | None =
     # twice and cost more than the drawing itself.
     fig = Figure(figsize=(size[0], size[1] * (1.25 if limit is not None else 1.0)), dpi=dpi)
     ratios = [3, 1.15] + ([1.15] if limit is not None else [])
-    axes = fig.subplots(len(ratios), 1, sharex=True, gridspec_kw={
+    axes = fig.subplots(len(ratios), 1, gridspec_kw={
         "height_ratios": ratios, "hspace": 0.06, "left": 0.075, "right": 0.915,
         "top": 0.885, "bottom": 0.085})
     ax, ax_sun = axes[0], axes[-1]
@@ -192,10 +192,17 @@ def zenith_figure(curve, *, now: _dt.datetime | None = None, title: str | None =
     ax_sun.yaxis.set_major_locator(MultipleLocator(12 if hi - lo > 40 else 6))
     ax_sun.set_ylabel("Elevation (°)")
 
-    for a in (ax, ax_sun):
-        a.set_xlim(x[0], x[-1])
+    # One clock axis for the panels, set on each rather than shared (sharex): the upper panels
+    # keep the hours for their grid but make no half-hour ticks, which sharing would give each
+    # of them (matplotlib makes a Tick, two marks and two texts, for every location of every
+    # axis: 56 of the figure's 164 ticks, a sixth of its drawing time).
     major, minor = _clock_ticks(curve.local[0], curve.local[-1], _hour_step(x))
-    ax_sun.xaxis.set_major_locator(FixedLocator(major))
+    for a in axes:
+        a.set_xlim(x[0], x[-1])
+        a.xaxis.set_major_locator(FixedLocator(major))
+    for a in axes[:-1]:
+        a.xaxis.set_minor_locator(NullLocator())
+        a.tick_params(axis="x", labelbottom=False)
     ax_sun.xaxis.set_minor_locator(FixedLocator(minor))
     ax_sun.xaxis.set_major_formatter(mdates.DateFormatter("%H:%M", tz=tz))
     ax_sun.set_xlabel(f"Local time ({_zone_label(curve)})")
