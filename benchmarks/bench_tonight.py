@@ -8,7 +8,8 @@ loaded astropy's tables and compiled nothing else); the command is timed as a us
 a fresh `python -m evkat tonight` process, start-up and imports included, writing its report
 into a temporary folder; then as a user meets it the first time, with an empty numba cache;
 each also as a plain `pip install .` runs it (scipy and cffi, which numba imports when they are
-installed, hidden); then the imports that make up its start-up, each alone; then where one
+installed, hidden), and with the report's figure drawn in the command's own process instead of
+the second one it starts (evkat.night.figure_process); then the imports that make up its start-up, each alone; then where one
 later and one first run of the command go: CPU time by phase in a fresh process (the imports,
 the night's events, the sky and the curve, the figure, the previews, ...) and, for the first
 run, numba's compilation time for each kernel (``--phases-only``: this part alone).
@@ -113,6 +114,18 @@ def main():
         cpus.append(cpu)
     line("the same without scipy and cffi, wall", (statistics.median(walls), min(walls)), "s", 1.0)
     line("the same without scipy and cffi, CPU", (statistics.median(cpus), min(cpus)), "s", 1.0)
+    # The same with the report's figure drawn in the command's own process, as before it had a
+    # second one (evkat.night.figure_process: no sys.executable, no second process).
+    walls, cpus = [], []
+    for i in range(a.cli_runs):
+        wall, cpu = run_cpu([sys.executable, "-c", _ONE_PROCESS, "tonight", "--site", a.site,
+                             "--date", a.date, "-o", str(tmp / f"one-{i}")], env)
+        walls.append(wall)
+        cpus.append(cpu)
+    line("the same, the figure in the same process, wall", (statistics.median(walls), min(walls)),
+         "s", 1.0)
+    line("the same, the figure in the same process, CPU", (statistics.median(cpus), min(cpus)),
+         "s", 1.0)
     t = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import evkat.cli"], check=True, env=env)
     print(f"{'(python start-up + import evkat.cli alone)':<52} {time.perf_counter() - t:8.2f} s")
@@ -186,7 +199,12 @@ def _phases_child(argv):
     timed_import("evkat.cli (argparse, the commands' parsers)", "evkat.cli")
     timed_import("numba + the model (evkat.sky)", "numba", "evkat.sky")
     timed_import("the night service (ephemeris, ERFA)", "evkat.night.service")
-    timed_import("matplotlib (evkat.night.plots)", "evkat.night.plots")
+    import importlib.util
+
+    # matplotlib is the figure's process's where there is one: this process never imports it.
+    one_process = importlib.util.find_spec("evkat.night.figure_process") is None  # older trees
+    if one_process:
+        timed_import("matplotlib (evkat.night.plots)", "evkat.night.plots")
     timed_import("the report, renderer, objects, Pillow", "evkat.night.report",
                  "evkat.pictures.render", "evkat.pictures.objects", "PIL.Image")
     for module, name in (("evkat.commands.common", "night_from_args"),
@@ -199,6 +217,8 @@ def _phases_child(argv):
                          ("evkat.pictures.render", "panorama"), ("evkat.pictures.render", "fisheye"),
                          ("evkat.night.timelapse", "label_image"),
                          ("evkat.pictures.output", "save")):
+        if module == "evkat.night.plots" and not one_process:
+            continue
         mod = importlib.import_module(module)
         func = getattr(mod, name, None)
         if func is None:  # an older tree (an A/B run against a base commit)
@@ -232,11 +252,33 @@ def _phases_child(argv):
                 compiles.append((getattr(getattr(d, "py_func", None), "__qualname__", str(d)), t))
 
     event.register("numba:compile", Compiles())
+    # The report's figure is drawn by a second process (evkat.night.figure_process): how long
+    # this one waits for it at the end (wall time), and the CPU time it took.
+    waits = []
+    try:
+        from evkat.night.figure_process import FigureProcess
+    except ImportError:  # an older tree: the figure is drawn in this process
+        FigureProcess = None
+    if FigureProcess is not None:
+        result = FigureProcess.result
+
+        def waited(self, _result=result):
+            t = time.perf_counter()
+            try:
+                return _result(self)
+            finally:
+                waits.append(time.perf_counter() - t)
+
+        FigureProcess.result = waited
     from evkat.cli import main
 
     with contextlib.redirect_stdout(io.StringIO()):
         status = main(argv)
     assert status == 0, status
+    if waits:
+        kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+        rows.append(("the figure's process, CPU (beside this one)", kids.ru_utime + kids.ru_stime))
+        rows.append(("  waiting for it at the end, wall time", waits[0]))
     totals = {}
     for label, t in rows:
         n, s = totals.get(label, (0, 0.0))
@@ -256,6 +298,10 @@ def _phases_child(argv):
 _PLAIN_CODE = "import sys; sys.modules['scipy'] = sys.modules['cffi'] = None; "
 _PLAIN = (_PLAIN_CODE + "import runpy; sys.argv[0] = 'evkat'; "
           "runpy.run_module('evkat', run_name='__main__', alter_sys=True)")
+# A Python whose sys.executable is empty: evkat.night.figure_process.FigureProcess then starts
+# no second process and the report's figure is drawn in the command's own.
+_ONE_PROCESS = ("import sys, runpy; sys.executable = ''; sys.argv[0] = 'evkat'; "
+                "runpy.run_module('evkat', run_name='__main__', alter_sys=True)")
 
 
 def run_cpu(cmd, env):
