@@ -343,7 +343,9 @@ def test_importing_the_model_and_renderer_compiles_and_loads_nothing(tmp_path):
     assert out[1] == str(sorted(
         ["paper.relative_air_mass", "paper.tangent_height", "paper._relative_air_mass",
          "paper._tangent_height", "paper._row_terms_array", "guf-paper._row_terms_array",
-         "paper._pixel_F_array", "guf-paper._pixel_F_array"]))
+         "paper._pixel_F_array", "guf-paper._pixel_F_array",
+         # gufuncs: their loop wrappers are cached too (a vectorize ufunc's are rebuilt)
+         "guf-paper.relative_air_mass", "guf-paper.tangent_height"]))
     import numpy as np
 
     from evkat import sky

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import guvectorize, njit, vectorize
+from numba import guvectorize, njit
 
 from ..errors import EvkatError, check_range
 from .. import jit  # first: numba caches these kernels where evkat/jit.py says
@@ -147,15 +147,18 @@ def check_view_zenith(view_zenith, altitude_km=0.0):
 # Air masses (Sections 3.6, 3.7, 3.13)
 
 
-@jit.lazy(vectorize(["f8(f8, f8)"], cache=True))
-def relative_air_mass(cos_zenith, ratio):
+# The two array kernels below are guvectorize with scalar cores, which broadcast as ufuncs do:
+# numba caches a gufunc's loop wrapper with its kernel, but builds a vectorize ufunc's wrapper
+# with LLVM again in every process (40-60 ms each, in every later `evkat tonight`).
+@jit.lazy(guvectorize(["void(f8, f8, f8[:])"], "(),()->()", cache=True))
+def relative_air_mass(cos_zenith, ratio, out):
     """Homogeneous spherical air mass m0(θ) = √(r²cos²θ + 2r + 1) − r·cosθ (Section 3.6).
 
     ``ratio`` r is Earth radius over layer height: 500 Rayleigh, 1500 Mie, 125 ozone. A numpy
-    ufunc, built on its first call (:func:`evkat.jit.lazy`); compiled code (:func:`row_F`)
-    calls the scalar kernel ``_relative_air_mass``.
+    (generalized) ufunc of the two, built on its first call (:func:`evkat.jit.lazy`); compiled
+    code (:func:`row_F`) calls the scalar kernel ``_relative_air_mass``.
     """
-    return _relative_air_mass(cos_zenith, ratio)
+    out[0] = _relative_air_mass(cos_zenith, ratio)
 
 
 @njit(cache=True)
@@ -163,17 +166,18 @@ def _relative_air_mass(cos_zenith, ratio):
     return math.sqrt(ratio * ratio * cos_zenith * cos_zenith + 2.0 * ratio + 1.0) - ratio * cos_zenith
 
 
-@jit.lazy(vectorize(["f8(f8, f8)"], cache=True))
-def tangent_height(altitude_km, zenith_deg):
+@jit.lazy(guvectorize(["void(f8, f8, f8[:])"], "(),()->()", cache=True))
+def tangent_height(altitude_km, zenith_deg, out):
     """Altitude corrected for a ray below the astronomical horizon, km (Sections 3.7, 3.13).
 
     H if cos θ > 0, else H + 6371 − 6371/sin θ: the height of the ray's lowest point above
     sea level (negative for the Sun once it is below the dipped horizon, θs > 90° + Δe: the
     straight line to the Sun then passes −Hs km below sea level; W1 and W2 turn that depth
-    into darkness). A numpy ufunc, built on its first call (:func:`evkat.jit.lazy`); compiled
-    code (:func:`row_F`) calls the scalar kernel ``_tangent_height``.
+    into darkness). A numpy (generalized) ufunc of the two, built on its first call
+    (:func:`evkat.jit.lazy`); compiled code (:func:`row_F`) calls the scalar kernel
+    ``_tangent_height``.
     """
-    return _tangent_height(altitude_km, zenith_deg)
+    out[0] = _tangent_height(altitude_km, zenith_deg)
 
 
 @njit(cache=True)
