@@ -404,6 +404,17 @@ def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_no
     assert Image.open(__import__("io").BytesIO(png)).size == (1210, 962)
 
 
+def test_on_one_core_no_second_process_is_started(night_sky_now, monkeypatch):
+    from evkat.night import figure_process
+
+    monkeypatch.setattr(figure_process, "_cores", lambda: 1)
+    result, now = night_sky_now
+    with figure_process.FigureProcess() as figure:
+        assert figure._proc is None
+        assert figure.submit(result.curve, **_plot(result, now)) is False
+        assert figure.result() is None
+
+
 def test_a_second_process_that_died_leaves_the_figure_to_this_one(night_sky_now, tmp_path):
     """Killed before the job is sent, or after: the report is complete either way, with the
     figure drawn here (the same bytes)."""

@@ -22,8 +22,9 @@ class FigureProcess:
     bound, so on two cores a later ``evkat tonight`` takes about that much less wall time; its
     CPU time grows by the second interpreter's start-up and imports (docs/performance.md,
     "Later runs, fourth pass"). The process never touches the report's folder: this one writes
-    the file. Where no process can be started (no ``sys.executable``, a frozen application) or
-    it fails, :meth:`result` is None and the figure is drawn here, as without it. Leaving the
+    the file. Where no process can be started (no ``sys.executable``, a frozen application),
+    where this one may run on one core only, or where it fails, :meth:`result` is None and the
+    figure is drawn here, as without it. Leaving the
     block ends the process (killed if still running).
     """
 
@@ -35,8 +36,8 @@ class FigureProcess:
         import sys
 
         self._proc = self._sender = None
-        if not sys.executable or getattr(sys, "frozen", False):
-            return
+        if not sys.executable or getattr(sys, "frozen", False) or _cores() < 2:
+            return  # on one core a second process only adds its start-up
         # The same evkat as this process's, whatever the child's sys.path would find first.
         root = str(Path(__file__).resolve().parent.parent.parent)
         code = ("import sys; r = sys.argv[1]; r in sys.path or sys.path.insert(0, r); "
@@ -103,6 +104,16 @@ class FigureProcess:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _cores() -> int:
+    """The cores this process may run on (its affinity where the system says, else all)."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def _send(stdin, data: bytes) -> None:
