@@ -8,8 +8,8 @@ loaded astropy's tables and compiled nothing else); the command is timed as a us
 a fresh `python -m evkat tonight` process, start-up and imports included, writing its report
 into a temporary folder; then as a user meets it the first time, with an empty numba cache;
 each also as a plain `pip install .` runs it (scipy and cffi, which numba imports when they are
-installed, hidden), and with the report's figure drawn in the command's own process instead of
-the second one it starts (evkat.night.figure_process); then the imports that make up its start-up, each alone; then where one
+installed, hidden), and with the report's figure drawn in a second process whatever the load and
+in the command's own (evkat.night.figure_process); then the imports that make up its start-up, each alone; then where one
 later and one first run of the command go: CPU time by phase in a fresh process (the imports,
 the night's events, the sky and the curve, the figure, the previews, ...) and, for the first
 run, numba's compilation time for each kernel (``--phases-only``: this part alone).
@@ -114,18 +114,20 @@ def main():
         cpus.append(cpu)
     line("the same without scipy and cffi, wall", (statistics.median(walls), min(walls)), "s", 1.0)
     line("the same without scipy and cffi, CPU", (statistics.median(cpus), min(cpus)), "s", 1.0)
-    # The same with the report's figure drawn in the command's own process, as before it had a
-    # second one (evkat.night.figure_process: no sys.executable, no second process).
-    walls, cpus = [], []
-    for i in range(a.cli_runs):
-        wall, cpu = run_cpu([sys.executable, "-c", _ONE_PROCESS, "tonight", "--site", a.site,
-                             "--date", a.date, "-o", str(tmp / f"one-{i}")], env)
-        walls.append(wall)
-        cpus.append(cpu)
-    line("the same, the figure in the same process, wall", (statistics.median(walls), min(walls)),
-         "s", 1.0)
-    line("the same, the figure in the same process, CPU", (statistics.median(cpus), min(cpus)),
-         "s", 1.0)
+    # The report's figure drawn in a second process whatever the load, and in the command's own
+    # (evkat.night.figure_process: the command starts the second one only when the load
+    # average leaves a core free, so the rows above may be either).
+    for label, code in (("in a second process", _TWO_PROCESSES),
+                        ("in the same process", _ONE_PROCESS)):
+        walls, cpus = [], []
+        for i in range(a.cli_runs):
+            wall, cpu = run_cpu([sys.executable, "-c", code, "tonight", "--site", a.site,
+                                 "--date", a.date, "-o", str(tmp / f"{label[3:6]}-{i}")], env)
+            walls.append(wall)
+            cpus.append(cpu)
+        line(f"the same, the figure {label}, wall", (statistics.median(walls), min(walls)),
+             "s", 1.0)
+        line(f"the same, the figure {label}, CPU", (statistics.median(cpus), min(cpus)), "s", 1.0)
     t = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import evkat.cli"], check=True, env=env)
     print(f"{'(python start-up + import evkat.cli alone)':<52} {time.perf_counter() - t:8.2f} s")
@@ -252,14 +254,17 @@ def _phases_child(argv):
                 compiles.append((getattr(getattr(d, "py_func", None), "__qualname__", str(d)), t))
 
     event.register("numba:compile", Compiles())
-    # The report's figure is drawn by a second process (evkat.night.figure_process): how long
-    # this one waits for it at the end (wall time), and the CPU time it took.
+    # The report's figure is drawn by a second process (evkat.night.figure_process, started
+    # here whatever the load average): how long this one waits for it at the end (wall time),
+    # and the CPU time it took.
     waits = []
     try:
-        from evkat.night.figure_process import FigureProcess
+        from evkat.night import figure_process
     except ImportError:  # an older tree: the figure is drawn in this process
-        FigureProcess = None
-    if FigureProcess is not None:
+        figure_process = None
+    if figure_process is not None:
+        figure_process.spare_core = lambda: True  # the second process whatever the load
+        FigureProcess = figure_process.FigureProcess
         result = FigureProcess.result
 
         def waited(self, _result=result):
@@ -299,9 +304,12 @@ _PLAIN_CODE = "import sys; sys.modules['scipy'] = sys.modules['cffi'] = None; "
 _PLAIN = (_PLAIN_CODE + "import runpy; sys.argv[0] = 'evkat'; "
           "runpy.run_module('evkat', run_name='__main__', alter_sys=True)")
 # A Python whose sys.executable is empty: evkat.night.figure_process.FigureProcess then starts
-# no second process and the report's figure is drawn in the command's own.
-_ONE_PROCESS = ("import sys, runpy; sys.executable = ''; sys.argv[0] = 'evkat'; "
-                "runpy.run_module('evkat', run_name='__main__', alter_sys=True)")
+# no second process and the report's figure is drawn in the command's own; and one in which
+# the second process is started whatever the load average.
+_RUN = "sys.argv[0] = 'evkat'; runpy.run_module('evkat', run_name='__main__', alter_sys=True)"
+_ONE_PROCESS = "import sys, runpy; sys.executable = ''; " + _RUN
+_TWO_PROCESSES = ("import sys, runpy, evkat.night.figure_process as f; "
+                  "f.spare_core = lambda: True; " + _RUN)
 
 
 def run_cpu(cmd, env):

@@ -391,7 +391,15 @@ def test_the_zenith_figures_panels_share_one_clock(night_sky_now):
     assert len(panels[2].get_xticks(minor=True)) > 0
 
 
-def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_now):
+@pytest.fixture
+def spare_core(monkeypatch):
+    """A second process whatever the machine's load (a shared test machine's may be high)."""
+    from evkat.night import figure_process
+
+    monkeypatch.setattr(figure_process, "spare_core", lambda: True)
+
+
+def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_now, spare_core):
     from evkat.night import plots
     from evkat.night.figure_process import FigureProcess
 
@@ -404,18 +412,25 @@ def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_no
     assert Image.open(__import__("io").BytesIO(png)).size == (1210, 962)
 
 
-def test_on_one_core_no_second_process_is_started(night_sky_now, monkeypatch):
+@pytest.mark.parametrize("cores, load, spare", [(1, 0.0, False), (2, 0.3, True),
+                                                  (2, 2.2, False), (8, 2.2, True)])
+def test_a_second_process_only_with_a_core_to_run_on(cores, load, spare, night_sky_now,
+                                                      monkeypatch):
     from evkat.night import figure_process
 
-    monkeypatch.setattr(figure_process, "_cores", lambda: 1)
-    result, now = night_sky_now
-    with figure_process.FigureProcess() as figure:
-        assert figure._proc is None
-        assert figure.submit(result.curve, **_plot(result, now)) is False
-        assert figure.result() is None
+    monkeypatch.setattr(figure_process, "_cores", lambda: cores)
+    monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+    assert figure_process.spare_core() is spare
+    if not spare:
+        result, now = night_sky_now
+        with figure_process.FigureProcess() as figure:
+            assert figure._proc is None
+            assert figure.submit(result.curve, **_plot(result, now)) is False
+            assert figure.result() is None
 
 
-def test_a_second_process_that_died_leaves_the_figure_to_this_one(night_sky_now, tmp_path):
+def test_a_second_process_that_died_leaves_the_figure_to_this_one(night_sky_now, tmp_path,
+                                                                  spare_core):
     """Killed before the job is sent, or after: the report is complete either way, with the
     figure drawn here (the same bytes)."""
     from evkat.night import plots, report

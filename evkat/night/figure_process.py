@@ -23,8 +23,8 @@ class FigureProcess:
     CPU time grows by the second interpreter's start-up and imports (docs/performance.md,
     "Later runs, fourth pass"). The process never touches the report's folder: this one writes
     the file. Where no process can be started (no ``sys.executable``, a frozen application),
-    where this one may run on one core only, or where it fails, :meth:`result` is None and the
-    figure is drawn here, as without it. Leaving the
+    where no core is free for it (:func:`spare_core`), or where it fails, :meth:`result` is None
+    and the figure is drawn here, as without it. Leaving the
     block ends the process (killed if still running).
     """
 
@@ -36,8 +36,8 @@ class FigureProcess:
         import sys
 
         self._proc = self._sender = None
-        if not sys.executable or getattr(sys, "frozen", False) or _cores() < 2:
-            return  # on one core a second process only adds its start-up
+        if not sys.executable or getattr(sys, "frozen", False) or not spare_core():
+            return  # without a core to run on, a second process only adds its start-up
         # The same evkat as this process's, whatever the child's sys.path would find first.
         root = str(Path(__file__).resolve().parent.parent.parent)
         code = ("import sys; r = sys.argv[1]; r in sys.path or sys.path.insert(0, r); "
@@ -104,6 +104,23 @@ class FigureProcess:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def spare_core() -> bool:
+    """Whether a second process would find a core to run on: this one may run on two or more,
+    and the load average (where the system keeps one) is below their number. On a shared
+    two-core machine at a load of 2.1-2.5 the second process made ``evkat tonight`` slower
+    (wall 2.34 s median against 1.97 s without it); at 1.5-1.8, faster (1.62-1.72 s against
+    1.88-2.18 s on the base)."""
+    import os
+
+    cores = _cores()
+    if cores < 2:
+        return False
+    try:
+        return os.getloadavg()[0] < cores
+    except (AttributeError, OSError):  # no load average (Windows): assume a core is free
+        return True
 
 
 def _cores() -> int:
