@@ -164,4 +164,6 @@ def serve() -> int:
         return 0
     out.write(figure_png(zenith_figure(curve, **kw)))
     out.close()
-    return 0
+    # Done: nothing is left to flush, and the interpreter's teardown (numba's and matplotlib's
+    # modules) would keep the first process waiting in communicate() for another 0.1-0.2 s.
+    os._exit(0)
