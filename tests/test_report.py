@@ -413,7 +413,7 @@ def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_no
 
 
 @pytest.mark.parametrize("cores, load, spare", [(1, 0.0, False), (2, 0.3, True),
-                                                  (2, 2.2, False), (8, 2.2, True)])
+                                                  (2, 1.5, False), (8, 2.2, True)])
 def test_a_second_process_only_with_a_core_to_run_on(cores, load, spare, night_sky_now,
                                                       monkeypatch):
     from evkat.night import figure_process

@@ -107,18 +107,18 @@ class FigureProcess:
 
 
 def spare_core() -> bool:
-    """Whether a second process would find a core to run on: this one may run on two or more,
-    and the load average (where the system keeps one) is below their number. On a shared
-    two-core machine at a load of 2.1-2.5 the second process made ``evkat tonight`` slower
-    (wall 2.34 s median against 1.97 s without it); at 1.5-1.8, faster (1.62-1.72 s against
-    1.88-2.18 s on the base)."""
+    """Whether a second process would find a core to itself: this one may run on two or more,
+    and the load average (where the system keeps one) leaves one of them idle. On a shared
+    two-core machine at a load of 2.1-2.5 the second process made a later ``evkat tonight``
+    slower (wall 2.34 s median against 1.97 s without it, 15 rounds): it only pays where a
+    core is free (docs/performance.md, "Later runs, fourth pass")."""
     import os
 
     cores = _cores()
     if cores < 2:
         return False
     try:
-        return os.getloadavg()[0] < cores
+        return os.getloadavg()[0] < cores - 1
     except (AttributeError, OSError):  # no load average (Windows): assume a core is free
         return True
 
