@@ -391,6 +391,21 @@ def test_the_zenith_figures_panels_share_one_clock(night_sky_now):
     assert len(panels[2].get_xticks(minor=True)) > 0
 
 
+def test_tonight_leaves_the_garbage_collector_as_it_found_it(tmp_path, capsys):
+    """`tonight` freezes its long-lived objects out of the collector while it runs: afterwards,
+    done or refused, nothing is frozen and collection is on, for a caller in the same process."""
+    import gc
+
+    from evkat import cli
+
+    (tmp_path / "file").write_text("x")
+    for args, status in ((["-o", tmp_path / "file"], 2), (["--no-report"], 0)):
+        assert cli.main(["tonight", "--site", "greenwich", "--date", "2026-12-14",
+                         *map(str, args)]) == status
+        assert gc.get_freeze_count() == 0 and gc.isenabled()
+    capsys.readouterr()
+
+
 @pytest.fixture
 def spare_core(monkeypatch):
     """A second process whatever the machine's load (a shared test machine's may be high)."""

@@ -4,6 +4,7 @@ sunrise, the Moon — as a table or one JSON object."""
 from __future__ import annotations
 
 import contextlib
+import gc
 from pathlib import Path
 
 from .common import (add_atmosphere_arguments, add_darkness_arguments, add_display_arguments,
@@ -67,15 +68,24 @@ def tonight(args):
     # The report's figure is drawn in a second process, started first: it imports matplotlib
     # while this one imports numba and computes the night's sky (wall time on two cores, not
     # CPU time). It writes nothing; leaving the block ends it, also after a refused argument.
-    with FigureProcess() if args.report else contextlib.nullcontext() as figure:
-        from ..night.report import check_target, default_folder, moon_rows, write_report
+    try:
+        return _tonight(args, FigureProcess() if args.report else contextlib.nullcontext())
+    finally:
+        gc.unfreeze()  # what _long_lived froze: collected as before from here on
+
+
+def _tonight(args, figure_process):
+    with figure_process as figure:
+        with _long_lived():
+            from ..night.report import check_target, default_folder, moon_rows, write_report
 
         site, events = night_from_args(args)
         target = None
         if args.report:
             folder = Path(args.output) if args.output else default_folder(site, events.date)
             target = check_target(folder)
-        result = sky_from_args(args, events)
+        with _long_lived():  # numba's CPU target and the loaded kernels
+            result = sky_from_args(args, events)
         if target is not None:
             # "Now" as tonight's date was chosen: the GPS receiver's time with --gps.
             write_report(target, site=site, night=result.events, curve=result.curve,
@@ -84,3 +94,24 @@ def tonight(args):
                          darkness=result.darkness, display=getattr(args, "display", "paper"),
                          seen=result.seen, figure=figure)
     return result, target
+
+
+@contextlib.contextmanager
+def _long_lived():
+    """A block that makes objects living as long as the process (the modules numba and the model
+    import, numba's CPU target, the loaded kernels: some 300,000): no garbage collection while
+    it runs, and what it made is frozen out of the collector's later passes (``gc.freeze``).
+
+    CPython's collector walks every object it tracks on each full pass, three of them while a
+    later ``evkat tonight`` runs: 88-94 ms of its 131-142 ms of collecting, 32-34 ms with this.
+    :func:`tonight` unfreezes at its end, so a caller in the same process (a test) collects as
+    before afterwards.
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        if was:
+            gc.enable()
