@@ -9,8 +9,8 @@ a fresh `python -m evkat tonight` process, start-up and imports included, writin
 into a temporary folder; then as a user meets it the first time, with an empty numba cache;
 each also as a plain `pip install .` runs it (scipy and cffi, which numba imports when they are
 installed, hidden), and with the report's figure drawn in a second process whatever the load and
-in the command's own (evkat.night.figure_process); then the imports that make up its start-up, each alone; then where one
-later and one first run of the command go: CPU time by phase in a fresh process (the imports,
+in the command's own (evkat.night.figure_process); then the imports that make up its start-up,
+each alone; then where one later and one first run of the command go: CPU time by phase in a fresh process (the imports,
 the night's events, the sky and the curve, the figure, the previews, ...) and, for the first
 run, numba's compilation time for each kernel (``--phases-only``: this part alone).
 """

@@ -1,10 +1,12 @@
 """The report's zenith figure drawn in a second Python process (:class:`FigureProcess`).
 
 A later ``evkat tonight`` is Python-bound throughout: matplotlib's import (0.25 s) and the
-figure's drawing (0.3 s) on one side, numba's set-up, the night's sky and the 16 previews on
-the other. In a second process the figure's half runs on another core while this one works:
-less wall time, a little more CPU time (a second interpreter and its imports). This module
-imports nothing heavy itself, so the process can be started first.
+figure's drawing (0.26 s) on one side, numba's set-up, the night's sky and the 16 previews on
+the other. In a second process the figure's half can run on another core while this one works:
+less wall time where a core is idle, 0.4-0.5 s more CPU time (a second interpreter importing
+numpy, numba and the model again). On a busy machine it made the command slower, so it is
+started only where a whole core is idle (:func:`spare_core`). This module imports nothing
+heavy itself, so the process can be started first.
 """
 
 from __future__ import annotations
@@ -17,15 +19,15 @@ class FigureProcess:
     the previews: ``with FigureProcess() as figure: ... write_report(..., figure=figure)``.
 
     Started early (before the night's sky is computed), it imports matplotlib meanwhile
-    (0.25 s), then draws the curve :meth:`submit` sends it (0.3 s) and returns the PNG's bytes,
-    the same bytes :func:`evkat.night.plots.figure_png` makes here. Both halves are Python
-    bound, so on two cores a later ``evkat tonight`` takes about that much less wall time; its
-    CPU time grows by the second interpreter's start-up and imports (docs/performance.md,
-    "Later runs, fourth pass"). The process never touches the report's folder: this one writes
-    the file. Where no process can be started (no ``sys.executable``, a frozen application),
-    where no core is free for it (:func:`spare_core`), or where it fails, :meth:`result` is None
-    and the figure is drawn here, as without it. Leaving the
-    block ends the process (killed if still running).
+    (0.25 s), then draws the curve :meth:`submit` sends it (0.26 s) and returns the PNG's
+    bytes, the same bytes :func:`evkat.night.plots.figure_png` makes here. On two idle cores a
+    later ``evkat tonight`` would take about 1.1-1.2 s instead of 1.5 s (an estimate from each
+    process's CPU time: the shared machine it was written on never had a core idle; its CPU
+    time grows by 0.4-0.5 s; docs/performance.md, "Later runs, fourth pass"). The process
+    never touches the report's folder: this one writes the file. Where no process can be
+    started (no ``sys.executable``, a frozen application), where no core is idle for it
+    (:func:`spare_core`), or where it fails, :meth:`result` is None and the figure is drawn
+    here, as without it. Leaving the block ends the process (killed if still running).
     """
 
     #: Seconds :meth:`result` waits for the figure before drawing it here instead.
@@ -109,9 +111,9 @@ class FigureProcess:
 def spare_core() -> bool:
     """Whether a second process would find a core to itself: this one may run on two or more,
     and the load average (where the system keeps one) leaves one of them idle. On a shared
-    two-core machine at a load of 2.1-2.5 the second process made a later ``evkat tonight``
-    slower (wall 2.34 s median against 1.97 s without it, 15 rounds): it only pays where a
-    core is free (docs/performance.md, "Later runs, fourth pass")."""
+    two-core machine at loads of 1.5-2.5 the second process made a later ``evkat tonight``
+    slower (wall 1.87 s median against 1.52 s without it, 10 rounds at 1.5-2.1): it can only
+    pay where a core is free (docs/performance.md, "Later runs, fourth pass")."""
     import os
 
     cores = _cores()
