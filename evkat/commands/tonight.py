@@ -87,6 +87,8 @@ def _tonight(args, figure_process):
             target = check_target(folder)
         with _long_lived():  # numba's CPU target and the loaded kernels
             result = sky_from_args(args, events)
+            if target is not None and not getattr(figure, "started", False):
+                from ..night import plots  # noqa: F401 - matplotlib, for the figure drawn here
         if target is not None:
             # "Now" as tonight's date was chosen: the GPS receiver's time with --gps.
             write_report(target, site=site, night=result.events, curve=result.curve,

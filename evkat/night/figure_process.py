@@ -38,6 +38,7 @@ class FigureProcess:
         import sys
 
         self._proc = self._sender = None
+        self._started = False
         if not sys.executable or getattr(sys, "frozen", False) or not spare_core():
             return  # without a core to run on, a second process only adds its start-up
         # The same evkat as this process's, whatever the child's sys.path would find first.
@@ -50,6 +51,12 @@ class FigureProcess:
                                           stderr=subprocess.DEVNULL)
         except OSError:
             self._proc = None
+        self._started = self._proc is not None
+
+    @property
+    def started(self) -> bool:
+        """Whether a second process was started (it may have ended since)."""
+        return self._started
 
     def submit(self, curve, **kw) -> bool:
         """Send the process ``curve`` and :func:`~evkat.night.plots.zenith_figure`'s keywords
