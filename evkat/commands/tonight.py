@@ -106,7 +106,8 @@ def _long_lived():
     it runs, and what it made is frozen out of the collector's later passes (``gc.freeze``).
 
     CPython's collector walks every object it tracks on each full pass, three of them while a
-    later ``evkat tonight`` runs: 88-94 ms of its 131-142 ms of collecting, 32-34 ms with this.
+    later ``evkat tonight`` runs: 88-94 ms of its 131-142 ms of collecting; 4-8 ms with the
+    imports, numba's set-up and (where the figure is drawn here) matplotlib's import in it.
     :func:`tonight` unfreezes at its end, so a caller in the same process (a test) collects as
     before afterwards.
     """
