@@ -358,6 +358,122 @@ def test_a_failure_midway_leaves_the_earlier_report_and_no_temporary_folder(tmp_
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
 
+@pytest.fixture(scope="module")
+def night_sky_now():
+    """A real night's sky at Greenwich and a "now" inside its curve."""
+    from evkat.astro.sites import get_site
+    from evkat.night.service import night_sky
+
+    result = night_sky(get_site("greenwich"), date=dt.date(2026, 12, 14))
+    return result, result.curve.local[400]
+
+
+def _plot(result, now):
+    return dict(now=now, dark_windows=result.dark_windows,
+                limit=(result.seen.times, result.seen.zenith_limit))
+
+
+def test_the_zenith_figures_panels_share_one_clock(night_sky_now):
+    """The panels are not matplotlib-shared (to spare the upper ones half-hour ticks): they must
+    still show the same span, with the hours at the same places, labelled on the lowest only."""
+    from evkat.night import plots
+
+    result, now = night_sky_now
+    fig = plots.zenith_figure(result.curve, **_plot(result, now))
+    fig.canvas.draw()
+    panels = [a for a in fig.axes if a.get_subplotspec() is not None]
+    assert len(panels) == 3
+    assert len({a.get_xlim() for a in panels}) == 1
+    assert len({tuple(a.get_xticks()) for a in panels}) == 1
+    labels = [[t.get_text() for t in a.get_xticklabels() if t.get_visible() and t.get_text()]
+              for a in panels]
+    assert labels[0] == labels[1] == [] and "00:00" in labels[2]
+    assert len(panels[2].get_xticks(minor=True)) > 0
+
+
+def test_tonight_leaves_the_garbage_collector_as_it_found_it(tmp_path, capsys):
+    """`tonight` freezes its long-lived objects out of the collector while it runs: afterwards,
+    done or refused, nothing is frozen and collection is on, for a caller in the same process."""
+    import gc
+
+    from evkat import cli
+
+    (tmp_path / "file").write_text("x")
+    for args, status in ((["-o", tmp_path / "file"], 2), (["--no-report"], 0)):
+        assert cli.main(["tonight", "--site", "greenwich", "--date", "2026-12-14",
+                         *map(str, args)]) == status
+        assert gc.get_freeze_count() == 0 and gc.isenabled()
+    capsys.readouterr()
+
+
+@pytest.fixture
+def spare_core(monkeypatch):
+    """A second process whatever the machine's load (a shared test machine's may be high)."""
+    from evkat.night import figure_process
+
+    monkeypatch.setattr(figure_process, "spare_core", lambda: True)
+
+
+def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_now, spare_core):
+    from evkat.night import plots
+    from evkat.night.figure_process import FigureProcess
+
+    result, now = night_sky_now
+    with FigureProcess() as figure:
+        assert figure.submit(result.curve, **_plot(result, now))
+        png = figure.result()
+    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)))
+    assert png is not None and png == here
+    assert Image.open(__import__("io").BytesIO(png)).size == (1210, 962)
+
+
+@pytest.mark.parametrize("cores, load, spare", [(1, 0.0, False), (2, 0.3, True),
+                                                  (2, 1.5, False), (8, 2.2, True)])
+def test_a_second_process_only_with_a_core_to_run_on(cores, load, spare, night_sky_now,
+                                                      monkeypatch):
+    from evkat.night import figure_process
+
+    monkeypatch.setattr(figure_process, "_cores", lambda: cores)
+    monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+    assert figure_process.spare_core() is spare
+    if not spare:
+        result, now = night_sky_now
+        with figure_process.FigureProcess() as figure:
+            assert figure._proc is None
+            assert figure.submit(result.curve, **_plot(result, now)) is False
+            assert figure.result() is None
+
+
+def test_a_second_process_that_died_leaves_the_figure_to_this_one(night_sky_now, tmp_path,
+                                                                  spare_core):
+    """Killed before the job is sent, or after: the report is complete either way, with the
+    figure drawn here (the same bytes)."""
+    from evkat.night import plots, report
+    from evkat.night.figure_process import FigureProcess
+
+    result, now = night_sky_now
+    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)))
+    for when in ("before", "after"):
+        class Dying(FigureProcess):
+            def submit(self, curve, **kw):
+                if when == "before":
+                    self._proc.kill()
+                    self._proc.wait()
+                sent = super().submit(curve, **kw)
+                if when == "after":
+                    self._proc.kill()
+                assert sent is True  # the sender finds out, not submit
+                return sent
+
+        with Dying() as figure:
+            out = report.write_report(tmp_path / when, site=result.events.site,
+                                      night=result.events, curve=result.curve, air=result.air,
+                                      now=now, dark_windows=result.dark_windows, seen=result.seen,
+                                      figure=figure)
+        assert (out / "zenith.png").read_bytes() == here
+        assert sorted(p.name for p in out.iterdir())[-2:] == ["zenith.csv", "zenith.png"]
+
+
 # --------------------------------------------------------------------------------------------
 # Where the report and the plot cannot be written, and what a report folder may hold
 
