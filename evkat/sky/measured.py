@@ -62,7 +62,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, vectorize
+from numba import guvectorize, njit
 
 from .. import jit
 from ..errors import EvkatError
@@ -255,10 +255,12 @@ def _lobe_exponent(cos_gamma, b, c, d):
     return b * cg + d * cg * cg - c * math.exp(-gamma / AUREOLE_SCALE_DEG)
 
 
-@jit.lazy(vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True))
-def _lobe(cos_gamma, cos_sun, b, c, d):
+# guvectorize with a scalar core, not vectorize: numba caches a gufunc's loop wrapper but
+# builds a vectorize ufunc's again in every process (sky.paper.relative_air_mass says more).
+@jit.lazy(guvectorize(["void(f8, f8, f8, f8, f8, f8[:])"], "(),(),(),(),()->()", cache=True))
+def _lobe(cos_gamma, cos_sun, b, c, d, out):
     """The forward-lobe factor at cos γ, normalised at the zenith (γ = θs, cos θs given)."""
-    return math.exp(_lobe_exponent(cos_gamma, b, c, d) - _lobe_exponent(cos_sun, b, c, d))
+    out[0] = math.exp(_lobe_exponent(cos_gamma, b, c, d) - _lobe_exponent(cos_sun, b, c, d))
 
 
 def shape_factor(sun_zenith, view_zenith, cos_gamma, horizon, lobe):
