@@ -269,7 +269,8 @@ def test_sunlight_plus_floor_is_the_mode():
     assert np.all(msky.sunlight_channels(125.0, TV[:, 0, 0], 0.0) < 1e-9)
 
 
-@pytest.mark.parametrize("ts,H", [(35.0, 0.0), (80.0, 1.2), (95.0, 2.635), (101.0, 0.0)])
+@pytest.mark.parametrize("ts,H", [(35.0, 0.0), (80.0, 1.2), (95.0, 2.635), (101.0, 0.0),
+                                  (91.02, 2.0), (103.3, 5.0)])
 def test_picture_terms_give_the_mode(ts, H):
     """What a renderer draws from the paper's F and the picture terms is the mode's indicatrix
     (the lobe a polynomial: to 1e-6; an 8-bit step is 4e-3)."""
@@ -283,6 +284,46 @@ def test_picture_terms_give_the_mode(ts, H):
     got = F * t.row_gain * lobe[..., None] + t.row_floor[:, None]
     np.testing.assert_allclose(got, sky.indicatrix(ts, tv, dphi, model="measured", altitude_km=H),
                                rtol=1e-6)
+
+
+def test_the_pictures_sea_level_zenith_table_is_the_direct_value():
+    """Correction 2's sea-level zenith, tabulated per air for pictures, against the direct
+    value at 4 000 random θs over all of twilight and night and random airs: within 3e-7 (its
+    cells are checked to 1e-7 at three points each; 1.7e-7 measured between them), exact (the
+    direct value) in the cells that fail their check, e.g. at the model's kink near 91°."""
+    rng = np.random.default_rng(2026)
+    worst = 0.0
+    for _ in range(4000):
+        ts = float(rng.uniform(90.0, 180.0))
+        air = dict(turbidity=float(rng.uniform(2.0, 8.0)), ozone_du=float(rng.choice([220.0, 300.0, 380.0])))
+        floor = bool(rng.integers(2))
+        got = msky._sea_level_zenith_at(ts, air["turbidity"], air["ozone_du"], paper.EARTH, floor)
+        want = msky.sea_level_zenith(ts, **air, floor=floor)
+        assert got.shape == (3,) and np.all(np.isfinite(got))
+        scale = np.where(want > 0.0, want, 1.0)
+        worst = max(worst, float(np.max(np.abs(got - want) / scale)))
+    assert worst <= 3e-7
+    # The cells that fail their check (the kinks from 90° to 92.4° at T = 3) are computed
+    # directly: the same bits.
+    chunk = msky.SEA_STEP_DEG * msky.SEA_CHUNK_CELLS
+    _, good = msky._sea_chunk(0, 3.0, 300.0, paper.EARTH, True)
+    assert 0 < np.count_nonzero(~good) < good.size
+    for cell in np.nonzero(~good)[0][:5]:
+        ts = 90.0 + (cell + 0.37) * msky.SEA_STEP_DEG
+        assert ts < 90.0 + chunk
+        np.testing.assert_array_equal(msky._sea_level_zenith_at(ts, 3.0, 300.0, paper.EARTH, True),
+                                      msky.sea_level_zenith(ts))
+
+
+def test_the_altitude_factor_of_one_scene_is_the_arrays():
+    """altitude_factor's one-scene path (floats) equals its array path at random scenes."""
+    rng = np.random.default_rng(7)
+    ts, H = rng.uniform(80.0, 130.0, 400), rng.choice([0.0, 0.5, 2.0, 5.0], 400)
+    many = msky.altitude_factor(paper.scene_terms(ts, altitude_km=H), paper.scene_terms(ts))
+    for i in range(ts.size):
+        one = msky.altitude_factor(paper.scene_terms(ts[i], altitude_km=H[i]),
+                                   paper.scene_terms(ts[i]))
+        np.testing.assert_allclose(one, many[i], rtol=1e-15, atol=0)
 
 
 # --- the renderer ---------------------------------------------------------------------------------

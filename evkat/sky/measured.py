@@ -239,12 +239,95 @@ def altitude_factor(scene, sea_level=None, *, zenith=None, sea_zenith=None):
     ``zenith``, ``sea_zenith``: Lz(H) and Lz(0), their zenith channels, if the caller has them
     (then only ``scene``'s Sun and altitude are read, and ``sea_level`` is not needed)."""
     H = scene.altitude_km
+    own = _zenith_channels(scene) if zenith is None else zenith
+    sea = _zenith_channels(sea_level) if sea_zenith is None else sea_zenith
+    if np.ndim(H) == 0 and np.ndim(scene.sun_zenith) == 0:
+        # One scene (a picture's): the same in floats, a fifth of the numpy's ~12 µs.
+        H, d = float(H), min(max(float(scene.sun_zenith) - 90.0, 0.0), 89.0)
+        if not H > 0.0:
+            return np.ones(3)
+        w = min(paper.EARTH_RADIUS_KM * (1.0 / math.cos(math.radians(d)) - 1.0) / H, 1.0)
+        out = np.ones(3)
+        for i in range(3):
+            r = float(sea[i]) / float(own[i]) if float(own[i]) != 0.0 else math.inf
+            if math.isfinite(r) and r > 0.0:
+                out[i] = r ** w
+        return out
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.where(H > 0.0, np.minimum(shadow_height(scene.sun_zenith) / H, 1.0), 0.0)
-        own = _zenith_channels(scene) if zenith is None else zenith
-        ratio = (_zenith_channels(sea_level) if sea_zenith is None else sea_zenith) / own
-        ratio = np.where(np.isfinite(ratio) & (ratio > 0.0), ratio, 1.0)
+        ratio = np.where(np.isfinite(ratio := sea / own) & (ratio > 0.0), ratio, 1.0)
     return ratio ** w[..., None]
+
+
+def sea_level_zenith(sun_zenith, *, turbidity=3.0, ozone_du=300.0, atmosphere=paper.EARTH,
+                     floor=True):
+    """Lz(H = 0): the paper's zenith luminance per channel at sea level, cd/m² (S + (3,)), the
+    reference of correction 2 (:func:`altitude_factor`); with ``floor`` of its scattered light
+    alone (W3 without the nightglow constant, as the mode's own floor replaces it)."""
+    sea = paper.scene_terms(sun_zenith, altitude_km=0.0, turbidity=turbidity, ozone_du=ozone_du,
+                            atmosphere=atmosphere)
+    W = np.asarray(sea.W3, float)
+    W = np.maximum(W - NIGHTGLOW_W3, 0.0) if floor else W
+    return 1e4 * W[..., None] * _zenith_F(sea)
+
+
+#: :func:`_sea_level_zenith_at`'s table: its step in θs (degrees), the cells of one chunk (a
+#: chunk is made on first use), and what a cell's cubic may be off by, as a share of the value,
+#: at the points it is checked at before its moments are computed directly instead.
+SEA_STEP_DEG = 0.05
+SEA_CHUNK_CELLS = 40
+SEA_TOLERANCE = 1e-7
+
+
+def _sea_level_zenith_at(sun_zenith, turbidity, ozone_du, atmosphere, floor):
+    """:func:`sea_level_zenith` for one Sun zenith angle θs > 90°, (3,): a picture of the
+    twilight above sea level needs it, and the direct value costs a second scene (~75 µs, a
+    tenth of the picture). So for each air it is tabulated in θs, every :data:`SEA_STEP_DEG`, a
+    chunk of :data:`SEA_CHUNK_CELLS` cells at a time as pictures need them (one vectorised
+    evaluation of ~170 θs, ~0.2 ms), and interpolated cubically in its logarithm (4-point
+    Lagrange). Each cell checks itself when its chunk is made: at its quarter, middle and
+    three-quarter points the table must be within :data:`SEA_TOLERANCE` of the direct value
+    in every channel, or the cell's θs are computed directly (the model's kinks in θs, e.g.
+    at 91.0°, 91.8° and 92.35° for T = 3, and light that underflows to 0 from ~118°).
+    tests/test_measured.py checks the table against the direct value at random θs and airs."""
+    step = SEA_STEP_DEG * SEA_CHUNK_CELLS
+    k = int((sun_zenith - 90.0) // step)
+    logs, good = _sea_chunk(k, float(turbidity), float(ozone_du), atmosphere, bool(floor))
+    f = (sun_zenith - 90.0 - k * step) / SEA_STEP_DEG
+    cell = min(int(f), SEA_CHUNK_CELLS - 1)
+    if not good[cell]:
+        return sea_level_zenith(sun_zenith, turbidity=turbidity, ozone_du=ozone_du,
+                                atmosphere=atmosphere, floor=floor)
+    x = f - cell
+    w = ((x - 1.0) * (x - 2.0) * x / -6.0, (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0,
+         (x + 1.0) * x * (x - 2.0) / -2.0, (x + 1.0) * x * (x - 1.0) / 6.0)
+    return np.exp(w[0] * logs[cell] + w[1] * logs[cell + 1] + w[2] * logs[cell + 2]
+                  + w[3] * logs[cell + 3])
+
+
+@functools.lru_cache(maxsize=256)
+def _sea_chunk(k, turbidity, ozone_du, atmosphere, floor):
+    """Chunk k of :func:`_sea_level_zenith_at`'s table: (log Lz at the nodes 90° + (k·cells + i)·
+    step, i = −1 … cells + 1, shape (cells + 3, 3); whether each cell passed its check)."""
+    n = SEA_CHUNK_CELLS
+    theta0 = 90.0 + k * n * SEA_STEP_DEG
+    nodes = theta0 + np.arange(-1, n + 2) * SEA_STEP_DEG
+    probes = (np.arange(n)[:, None] + np.array([0.25, 0.5, 0.75])[None, :]).ravel()
+    air = dict(turbidity=turbidity, ozone_du=ozone_du, atmosphere=atmosphere, floor=floor)
+    both = sea_level_zenith(np.minimum(np.r_[nodes, theta0 + probes * SEA_STEP_DEG], 180.0), **air)
+    L, want = both[:nodes.size], both[nodes.size:].reshape(n, 3, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logs = np.log(L)
+        x = probes.reshape(n, 3) - np.arange(n)[:, None]
+        w = np.stack([(x - 1) * (x - 2) * x / -6, (x + 1) * (x - 1) * (x - 2) / 2,
+                      (x + 1) * x * (x - 2) / -2, (x + 1) * x * (x - 1) / 6], axis=-1)
+        taps = logs[np.arange(n)[:, None] + np.arange(4)[None, :]]  # (n, 4, 3)
+        est = np.exp(np.einsum("npt,ntc->npc", w, taps))
+        off = np.abs(est / want - 1.0)
+    good = np.all(np.isfinite(logs[np.arange(n)[:, None] + np.arange(4)]), axis=(1, 2)) & np.all(
+        np.isfinite(off) & (off <= SEA_TOLERANCE), axis=(1, 2)) & (nodes[n + 2] <= 180.0)
+    logs.setflags(write=False)
+    return logs, good
 
 
 @njit(cache=True)
@@ -442,17 +525,11 @@ def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, oz
         bright = bright * max(W3 - NIGHTGLOW_W3, 0.0) / W3
     Fz = _zenith_F(scene)  # the zenith's F, for correction 2 and the exposure alike
     if params.altitude_twilight and float(scene.altitude_km) > 0.0 and ts > 90.0:
-        sea = paper.scene_terms(ts, altitude_km=0.0, **air)
-
-        def scattered_zenith(s, F):
-            # 1e4·W3·F of the scattered light: W3 without its nightglow constant with the mode's
-            # own floor, as without_nightglow gives it, without building two more Scenes (~8 µs
-            # each).
-            W = float(s.W3)
-            return 1e4 * (max(W - NIGHTGLOW_W3, 0.0) if params.floor else W) * F
-
-        bright = bright * altitude_factor(scene, zenith=scattered_zenith(scene, Fz),
-                                          sea_zenith=scattered_zenith(sea, _zenith_F(sea)))
+        # 1e4·W3·F of the scattered light: W3 without its nightglow constant with the mode's
+        # own floor, as without_nightglow gives it, without building another Scene.
+        own = 1e4 * (max(W3 - NIGHTGLOW_W3, 0.0) if params.floor else W3) * Fz
+        bright = bright * altitude_factor(scene, zenith=own, sea_zenith=_sea_level_zenith_at(
+            ts, turbidity, ozone_du, atmosphere, params.floor))
     gain = np.asarray(params.gains, float) * bright
     shape, floor = _rows(tv, float(scene.altitude_km), turbidity, ozone_du, params)
     row_floor = floor / (1e4 * W3) if params.floor else np.zeros(tv.shape)
