@@ -297,14 +297,27 @@ def test_refuses_a_folder_that_is_not_a_report_and_replaces_one_that_is(tmp_path
 # evkat plot zenith
 
 
-@pytest.mark.parametrize("ext, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml"),
-                                        (".pdf", b"%PDF")])
-def test_plot_zenith_formats(tmp_path, ext, magic):
+@pytest.mark.parametrize("ext, magic, model", [(".png", b"\x89PNG", "measured"),
+                                               (".svg", b"<?xml", "paper"),
+                                               (".pdf", b"%PDF", "measured")])
+def test_plot_zenith_formats(tmp_path, ext, magic, model):
     out = tmp_path / f"z{ext}"
-    r = evkat("plot", "zenith", "--site", "greenwich", "--date", "2026-06-01", "-o", out)
+    r = evkat("plot", "zenith", "--site", "greenwich", "--date", "2026-06-01", "-o", out,
+              *(["--model", "paper"] if model == "paper" else []))
     assert r.returncode == 0, r.stderr
-    assert out.read_bytes()[:len(magic)] == magic
+    data = out.read_bytes()
+    assert data[:len(magic)] == magic
     assert [p.name for p in tmp_path.iterdir()] == [out.name]
+    # The file says what it shows and with which sky model (the default: measured).
+    said = ("zenith sky brightness, Royal Observatory Greenwich, night of 2026-06-01; "
+            f"sky model: {model}")
+    if ext == ".png":
+        with Image.open(out) as im:
+            assert im.text["Description"] == said and im.text["Software"].startswith("evkat ")
+    elif ext == ".svg":
+        assert f"<dc:description>{said}</dc:description>".encode() in data
+    else:
+        assert f"/Subject ({said})".encode() in data
 
 
 def test_plot_zenith_range_of_nights(tmp_path):
@@ -422,7 +435,8 @@ def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_no
     with FigureProcess() as figure:
         assert figure.submit(result.curve, **_plot(result, now))
         png = figure.result()
-    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)))
+    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)),
+                            plots.zenith_metadata(result.curve))
     assert png is not None and png == here
     assert Image.open(__import__("io").BytesIO(png)).size == (1210, 962)
 
@@ -452,7 +466,8 @@ def test_a_second_process_that_died_leaves_the_figure_to_this_one(night_sky_now,
     from evkat.night.figure_process import FigureProcess
 
     result, now = night_sky_now
-    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)))
+    here = plots.figure_png(plots.zenith_figure(result.curve, **_plot(result, now)),
+                            plots.zenith_metadata(result.curve))
     for when in ("before", "after"):
         class Dying(FigureProcess):
             def submit(self, curve, **kw):

@@ -95,9 +95,13 @@ def run(args) -> int:
         curves.append(sky_from_args(args, n).curve)
     if len(curves) == 1:
         fig = plots.zenith_figure(curves[0], now=now_from_args(args)[0])
+        meta = plots.zenith_metadata(curves[0])
     else:
         fig = plots.nights_figure(curves)
-    plots.save_figure(fig, out)
+        meta = plots.figure_metadata(
+            f"zenith sky brightness, {site.name or f'{site.latitude:.4f}, {site.longitude:.4f}'}, "
+            f"nights of {dates[0]:%Y-%m-%d} to {dates[-1]:%Y-%m-%d}", curves[0].model)
+    plots.save_figure(fig, out, meta)
     print(out)
     return 0
 
@@ -109,7 +113,7 @@ def _run_measured(args) -> int:
     from .. import files
     from ..night import comparison
     from ..night.comparison_plots import measured_figure
-    from ..night.plots import FORMATS, save_figure
+    from ..night.plots import FORMATS, figure_metadata, save_figure
     from .common import location_from_args
     from .sqm_compare import _read
 
@@ -138,6 +142,7 @@ def _run_measured(args) -> int:
     fig = measured_figure(cols, *place, tz=tz, fov_deg=log.meta.field_of_view,
                           dates=None if date is None else [date], **darkness, **air,
                           title=log.meta.location_name or str(args.measured))
-    save_figure(fig, out)
+    save_figure(fig, out, figure_metadata(f"SQM readings of {args.measured} over the predicted "
+                                          f"zenith", args.model))
     print(out)
     return 0

@@ -122,10 +122,11 @@ def run_compare(args) -> int:
         files.write_bytes(args.csv, csv_bytes(cols))
     if args.plot:
         from ..night.comparison_plots import scatter_figure
-        from ..night.plots import save_figure
+        from ..night.plots import figure_metadata, save_figure
 
         save_figure(scatter_figure(cols, title=log.meta.location_name or args.log[0]),
-                    args.plot)
+                    args.plot, figure_metadata(f"SQM readings of {', '.join(args.log)} against "
+                                               f"the prediction", args.model))
     n = int(len(cols["utc"]))
     facts = {"logs": list(args.log), "readings": n,
              "bad_rows": sum(len(g.bad_rows) for g in logs),

@@ -163,7 +163,7 @@ def serve() -> int:
     import pickle
     import sys
 
-    from .plots import figure_png, zenith_figure
+    from .plots import figure_png, zenith_figure, zenith_metadata
 
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
@@ -171,7 +171,7 @@ def serve() -> int:
         curve, kw = pickle.load(sys.stdin.buffer)
     except EOFError:
         return 0
-    out.write(figure_png(zenith_figure(curve, **kw)))
+    out.write(figure_png(zenith_figure(curve, **kw), zenith_metadata(curve)))
     out.close()
     # Done: nothing is left to flush, and the interpreter's teardown (numba's and matplotlib's
     # modules) would keep the first process waiting in communicate() for another 0.1-0.2 s.

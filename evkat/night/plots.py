@@ -330,8 +330,33 @@ def _clock(hours, _pos=None) -> str:
     return f"{minutes // 60:02d}:{minutes % 60:02d}"
 
 
-def save_figure(fig: Figure, path) -> Path:
-    """Write ``fig`` to ``path`` as PNG, SVG or PDF according to its extension."""
+def figure_metadata(what: str, model: str) -> dict:
+    """What a figure file records of itself: {"Software": "evkat X.Y", "Description": what it
+    shows and with which sky model}; :func:`save_figure` writes it as the format has room for
+    it (PNG text chunks; SVG's Dublin Core creator and description; PDF's Creator and
+    Subject)."""
+    from .. import __version__
+
+    return {"Software": f"evkat {__version__}", "Description": f"{what}; sky model: {model}"}
+
+
+def zenith_metadata(curve) -> dict:
+    """:func:`figure_metadata` of a night's zenith figure (:func:`zenith_figure`)."""
+    site = curve.site
+    name = getattr(site, "name", None) or f"{site.latitude:.4f}, {site.longitude:.4f}"
+    return figure_metadata(f"zenith sky brightness, {name}, night of {curve.date:%Y-%m-%d}",
+                           curve.model)
+
+
+#: figure_metadata's keys as each format names them (matplotlib's savefig ``metadata``).
+_METADATA_KEYS = {"png": {"Software": "Software", "Description": "Description"},
+                  "svg": {"Software": "Creator", "Description": "Description"},
+                  "pdf": {"Software": "Creator", "Description": "Subject"}}
+
+
+def save_figure(fig: Figure, path, metadata=None) -> Path:
+    """Write ``fig`` to ``path`` as PNG, SVG or PDF according to its extension, with
+    ``metadata`` (:func:`figure_metadata`) in the file."""
     path = Path(path)
     fmt = FORMATS.get(path.suffix.lower())
     if fmt is None:
@@ -339,15 +364,20 @@ def save_figure(fig: Figure, path) -> Path:
                          + ", ".join(FORMATS))
     # Through a temporary name (evkat.files): an error or interrupt leaves no half-written figure.
     if fmt == "png":
-        return files.write_bytes(path, figure_png(fig))
+        return files.write_bytes(path, figure_png(fig, metadata))
     with files.atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt)
+        fig.savefig(tmp, format=fmt, metadata=_keys(fmt, metadata))
     return path
 
 
-def figure_png(fig: Figure) -> bytes:
+def figure_png(fig: Figure, metadata=None) -> bytes:
     """``fig`` as the bytes of a PNG file (what :func:`save_figure` writes for ``.png``)."""
     # zlib level 1: a third less time than matplotlib's 6 for a file about 10 % larger.
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
+    fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1},
+                metadata=_keys("png", metadata))
     return buf.getvalue()
+
+
+def _keys(fmt, metadata):
+    return {_METADATA_KEYS[fmt][k]: v for k, v in (metadata or {}).items()} or None

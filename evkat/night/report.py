@@ -218,9 +218,9 @@ def write_report(folder, *, site, night, curve, air, now: _dt.datetime | None = 
 
 
 def _zenith_png(folder: Path, curve, plot: dict) -> None:
-    from .plots import save_figure, zenith_figure
+    from .plots import save_figure, zenith_figure, zenith_metadata
 
-    save_figure(zenith_figure(curve, **plot), folder / "zenith.png")
+    save_figure(zenith_figure(curve, **plot), folder / "zenith.png", zenith_metadata(curve))
 
 
 # --------------------------------------------------------------------------------------------
