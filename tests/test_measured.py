@@ -315,6 +315,17 @@ def test_the_pictures_sea_level_zenith_table_is_the_direct_value():
                                       msky.sea_level_zenith(ts))
 
 
+def test_a_pictures_twilight_offset_is_the_arrays():
+    """The one-Sun path of correction 3 (floats, for pictures) gives twilight_offset's bits at
+    random θs, at the knots and on every node of the standard table."""
+    rng = np.random.default_rng(11)
+    ts = np.r_[rng.uniform(85.0, 130.0, 5000), 90.0 + np.array(msky.TWILIGHT_KNOTS),
+               90.0 + np.arange(0.0, 18.0, 0.002)]
+    want = msky.twilight_offset(ts, msky.MEASURED.twilight)
+    got = np.array([msky._twilight_offset_one(float(t), msky.MEASURED.twilight) for t in ts])
+    np.testing.assert_array_equal(got, want)
+
+
 def test_the_altitude_factor_of_one_scene_is_the_arrays():
     """altitude_factor's one-scene path (floats) equals its array path at random scenes."""
     rng = np.random.default_rng(7)

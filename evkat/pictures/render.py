@@ -752,12 +752,13 @@ def _lights(scene, view_zenith, model, moon, sqm, bortle, turbidity, ozone_du, a
     if measured_mode:
         t = measured.picture_terms(float(scene.sun_zenith), view_zenith, params=params,
                                    scene=scene, **air)
+        gain, floor = t.gain, t.row_floor
         if exposed and t.exposure != 1.0:
             W3 = W3 * t.exposure
             if scene_used:
                 shown = dataclasses.replace(scene, W3=np.float64(W3))
-            t = t._replace(gain=t.gain / t.exposure, row_floor=t.row_floor / t.exposure)
-        sun, lobe, floor = _light(scene, rows, t.gain, True, t.row_shape), t.lobe, t.row_floor
+            gain, floor = gain / t.exposure, floor / t.exposure
+        sun, lobe = _light(scene, rows, gain, True, t.row_shape), t.lobe
     else:
         k_sun = max(W3 - moonlight.NIGHTGLOW_W3, 0.0) / W3 if whole else 1.0
         sun = _light(scene, rows, _ONE * k_sun) if whole else _light(scene, rows)

@@ -55,6 +55,7 @@ functions take the column in DU, so the caller that knows the place and date loo
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import functools
 import math
@@ -187,6 +188,44 @@ def twilight_offset(sun_zenith, rates, knots=TWILIGHT_KNOTS):
     return m_std[0] + np.interp(d, knots, at_knots) - np.interp(90.0 + d, zenith, m_std)
 
 
+def _twilight_offset_one(sun_zenith: float, rates) -> float:
+    """:func:`twilight_offset` of one θs with :data:`TWILIGHT_KNOTS` (a picture's Sun), in
+    floats: the same value (np.interp's formula, cell by cell), ~1.5 µs instead of ~6 µs of
+    numpy wrappers. The knots and the standard table are looked up once per ``rates`` object."""
+    t = _ONE_SUN.get(id(rates))
+    if t is None or t[0] is not rates:
+        knots, at = _knot_magnitudes(tuple(map(float, rates)), tuple(map(float, TWILIGHT_KNOTS)))
+        zenith, m_std = _standard_table(90.0 + float(knots[-1]))
+        t = (rates, knots.tolist(), at.tolist(), zenith.tolist(), m_std.tolist())
+        if len(_ONE_SUN) > 32:
+            _ONE_SUN.clear()
+        _ONE_SUN[id(rates)] = t
+    _, knots, at, zenith, m_std = t
+    d = min(max(sun_zenith - 90.0, 0.0), knots[-1])
+    return m_std[0] + _interp1(d, knots, at) - _interp1(90.0 + d, zenith, m_std,
+                                                        step=_STANDARD_STEP)
+
+
+_ONE_SUN: dict = {}
+
+
+def _interp1(x, xp, fp, step=None):
+    """np.interp(x, xp, fp) for one float x in xp[0]…xp[-1] (lists, xp increasing; ``step``:
+    xp's spacing when uniform, to find the cell without a search): the same value."""
+    if x >= xp[-1]:
+        return fp[-1]
+    if step is None:
+        j = bisect.bisect_right(xp, x) - 1
+    else:
+        j = min(int((x - xp[0]) / step), len(xp) - 2)
+        while j > 0 and x < xp[j]:
+            j -= 1
+        while x >= xp[j + 1]:
+            j += 1
+    j = max(j, 0)
+    return (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j]) * (x - xp[j]) + fp[j]
+
+
 @functools.lru_cache(maxsize=8)
 def _knot_magnitudes(rates, knots):
     """The knots (array) and m(δ) − m_std(0) at them, 0 at the first (None without rates):
@@ -217,9 +256,12 @@ def _zenith_F(scene):
     (~14 → ~9 µs for a picture's scene, which a twilight picture above sea level pays twice).
     """
     s = scene
-    _, _, _, V2, zr, _, _, _, FR, FM, TA = paper._row_terms_array(
-        np.zeros(s.sun_zenith.shape), s.altitude_km, s.dip, s.msR, s.msM, s.W1, s.W2, s.V0,
-        s.V2_scale, s.CR, s.CM, s.R, s.M, s.TO)
+    if s.zenith_row is not None:  # scene_terms keeps the zenith's row terms (Z's)
+        V2, zr, FR, FM, TA = s.zenith_row
+    else:
+        _, _, _, V2, zr, _, _, _, FR, FM, TA = paper._row_terms_array(
+            np.zeros(s.sun_zenith.shape), s.altitude_km, s.dip, s.msR, s.msM, s.W1, s.W2, s.V0,
+            s.V2_scale, s.CR, s.CM, s.R, s.M, s.TO)
     z = zr * (np.pi / 180.0)
     c = np.minimum(np.maximum(s.sin_sun * np.sin(z) + s.cos_sun * np.cos(z), -1.0), 1.0)
     return paper._pixel_F_array(c, np.minimum(V2, paper.NO_SHADOW), FR, FM, TA, s.g, s.d, s.MH,
@@ -518,11 +560,12 @@ def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, oz
     ts = float(scene.sun_zenith)
     # The scene-wide factors of sunlight_channels, divided by the paper's 1e4·W3: the
     # brightness ones (2, 3 and the floor's bookkeeping), then the colour gains (4).
-    bright = np.ones(3)
-    if ts > 90.0:
-        bright = bright * 10.0 ** (-0.4 * float(twilight_offset(ts, params.twilight)))
+    grey = 1.0  # the grey factors (numpy on (3,) arrays costs ~1 µs an operation here)
+    if ts > 90.0 and params.twilight is not None:
+        grey = 10.0 ** (-0.4 * _twilight_offset_one(ts, params.twilight))
     if params.floor:
-        bright = bright * max(W3 - NIGHTGLOW_W3, 0.0) / W3
+        grey *= max(W3 - NIGHTGLOW_W3, 0.0) / W3
+    bright = grey
     Fz = _zenith_F(scene)  # the zenith's F, for correction 2 and the exposure alike
     if params.altitude_twilight and float(scene.altitude_km) > 0.0 and ts > 90.0:
         # 1e4·W3·F of the scattered light: W3 without its nightglow constant with the mode's

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -226,6 +226,9 @@ class Scene:
     CR: np.ndarray  # 21/(3+d), the Rayleigh indicatrix's factor (0 without one: Mars)
     CM: np.ndarray  # 3·ωM·(1−g²)/(3+d+2dg²), the Mie phase normalisation times 3ωM
     Z: np.ndarray  # zenith Rayleigh floor, S+(3,)
+    #: The row terms at θv = 0 that Z comes from (V2, refracted zenith, FR, FM, ŤA: the
+    #: row kernel's outputs 3, 4, 8, 9, 10), kept for whoever needs the zenith's F.
+    zenith_row: tuple = field(default=None, repr=False, compare=False)
 
     @property
     def sun_transmittance(self):
@@ -323,8 +326,9 @@ def scene_terms(sun_zenith, *, altitude_km=0.0, turbidity=3.0, ozone_du=300.0, a
     TO = np.exp(-tau_O)
     # Z = FR at θv = 0: the zenith Rayleigh term, without the Venus division (row_terms's
     # kernel on the terms it reads, so that the Scene is built once).
-    Z = _row_terms_array(np.zeros(shape), H, dip, msR, msM, W1, W2, V0, V2_scale, CR, CM, R, M,
-                         TO)[8]
+    zenith_row = _row_terms_array(np.zeros(shape), H, dip, msR, msM, W1, W2, V0, V2_scale, CR,
+                                  CM, R, M, TO)
+    Z = zenith_row[8]
     terms = dict(sun_zenith=ts, altitude_km=H, cos_sun=cos_s, sin_sun=sin_s, dip=dip, Hs=Hs,
                  msR=msR, msM=msM, mO=mO, MH=MH, d=d, g=g, W1=W1, W2=W2, W3=W3, V0=V0, V1=V1,
                  V2_scale=V2_scale, CTG=CTG, CR=CR, CM=CM)
@@ -335,7 +339,8 @@ def scene_terms(sun_zenith, *, altitude_km=0.0, turbidity=3.0, ozone_du=300.0, a
     else:  # each term broadcast to the scene's shape (a read-only view)
         terms = {k: _broadcast(a, shape) for k, a in terms.items()}
         channels = {k: _broadcast(a, shape + (3,)) for k, a in channels.items()}
-    return Scene(atmosphere=atmosphere, R=R, Z=Z, **terms, **channels)
+    return Scene(atmosphere=atmosphere, R=R, Z=Z, **terms, **channels,
+                 zenith_row=tuple(zenith_row[i] for i in (3, 4, 8, 9, 10)))
 
 
 def _read_only(arrays):
