@@ -293,7 +293,7 @@ def modes(runs):
     print()
     print("model='measured' / model='paper' (median / min ms; goal ≤ 1.2×):")
     for name, f in cases.items():
-        n = runs if "4096" not in name else 9
+        n = runs if "4096" not in name else 31  # 9 left its median at the mercy of one busy moment
         for m in ("paper", "measured"):
             f(0, m)  # warm
         t = {"paper": [], "measured": []}
