@@ -88,46 +88,21 @@ def main():
         max(3, a.runs // 3)))
 
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    walls, cpus = [], []
-    for i in range(a.cli_runs):
-        out = tmp / f"report-{i}"
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "evkat", "tonight", "--site", a.site, "--date",
-                        a.date, "-o", str(out)], check=True, env=env, stdout=subprocess.DEVNULL)
-        walls.append(time.perf_counter() - t)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
-    line(f"`evkat tonight` with report, wall ({a.cli_runs} runs)",
-         (statistics.median(walls), min(walls)), "s", 1.0)
     # CPU time (user + system) depends much less on what else the machine is running.
-    line("`evkat tonight` with report, CPU user+system", (statistics.median(cpus), min(cpus)),
-         "s", 1.0)
+    command_rows(a, env, ["-m", "evkat"], f"`evkat tonight` with report, wall ({a.cli_runs} runs)",
+                 "`evkat tonight` with report, CPU user+system")
     # The same without scipy and cffi, as `pip install .` leaves it (neither is a dependency of
     # evkat; pvlib and cryptography bring them into the test environment): numba imports
     # scipy.linalg (0.16 s) and cffi's C parser (0.11 s) whenever they are installed.
-    walls, cpus = [], []
-    for i in range(a.cli_runs):
-        wall, cpu = run_cpu([sys.executable, "-c", _PLAIN, "tonight", "--site", a.site,
-                             "--date", a.date, "-o", str(tmp / f"plain-{i}")], env)
-        walls.append(wall)
-        cpus.append(cpu)
-    line("the same without scipy and cffi, wall", (statistics.median(walls), min(walls)), "s", 1.0)
-    line("the same without scipy and cffi, CPU", (statistics.median(cpus), min(cpus)), "s", 1.0)
+    command_rows(a, env, ["-c", _PLAIN], "the same without scipy and cffi, wall",
+                 "the same without scipy and cffi, CPU")
     # The report's figure drawn in a second process whatever the load, and in the command's own
     # (evkat.night.figure_process: the command starts the second one only when the load
     # average leaves a core free, so the rows above may be either).
     for label, code in (("in a second process", _TWO_PROCESSES),
                         ("in the same process", _ONE_PROCESS)):
-        walls, cpus = [], []
-        for i in range(a.cli_runs):
-            wall, cpu = run_cpu([sys.executable, "-c", code, "tonight", "--site", a.site,
-                                 "--date", a.date, "-o", str(tmp / f"{label[3:6]}-{i}")], env)
-            walls.append(wall)
-            cpus.append(cpu)
-        line(f"the same, the figure {label}, wall", (statistics.median(walls), min(walls)),
-             "s", 1.0)
-        line(f"the same, the figure {label}, CPU", (statistics.median(cpus), min(cpus)), "s", 1.0)
+        command_rows(a, env, ["-c", code], f"the same, the figure {label}, wall",
+                     f"the same, the figure {label}, CPU")
     t = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import evkat.cli"], check=True, env=env)
     print(f"{'(python start-up + import evkat.cli alone)':<52} {time.perf_counter() - t:8.2f} s")
@@ -135,19 +110,9 @@ def main():
     # The first run after installing: numba compiles the kernels into an empty cache folder
     # (EVKAT_CACHE_DIR; NUMBA_CACHE_DIR too, for a tree whose cache does not read it).
     for label, start in (("", ["-m", "evkat"]), (" without scipy, cffi", ["-c", _PLAIN])):
-        walls, cpus = [], []
-        for i in range(a.first_runs):
-            with tempfile.TemporaryDirectory() as cache:
-                first_env = dict(env, EVKAT_CACHE_DIR=cache, NUMBA_CACHE_DIR=cache)
-                wall, cpu = run_cpu([sys.executable, *start, "tonight", "--site", a.site,
-                                     "--date", a.date, "-o", str(tmp / f"first-{label}{i}")],
-                                    first_env)
-            walls.append(wall)
-            cpus.append(cpu)
-        line(f"first `evkat tonight`{label}, empty cache, wall ({a.first_runs})",
-             (statistics.median(walls), min(walls)), "s", 1.0)
-        line(f"first `evkat tonight`{label}, empty cache, CPU",
-             (statistics.median(cpus), min(cpus)), "s", 1.0)
+        command_rows(a, env, start, f"first `evkat tonight`{label}, empty cache, wall "
+                     f"({a.first_runs})", f"first `evkat tonight`{label}, empty cache, CPU",
+                     first=True)
 
     # Where a later run's start-up goes: each import alone in a fresh process, CPU time.
     for label, code in (("python start-up alone", "pass"), ("import numpy", "import numpy"),
@@ -310,6 +275,26 @@ _RUN = "sys.argv[0] = 'evkat'; runpy.run_module('evkat', run_name='__main__', al
 _ONE_PROCESS = "import sys, runpy; sys.executable = ''; " + _RUN
 _TWO_PROCESSES = ("import sys, runpy, evkat.night.figure_process as f; "
                   "f.spare_core = lambda: True; " + _RUN)
+
+
+def command_rows(a, env, start, wall_label, cpu_label, first=False):
+    """``python START tonight --site ... -o FOLDER`` run ``a.cli_runs`` times (``first``:
+    ``a.first_runs`` times, each with an empty numba cache folder), each in a fresh process
+    writing its report to a new folder: a row of its wall and one of its CPU seconds (median
+    and minimum)."""
+    walls, cpus = [], []
+    for _ in range(a.first_runs if first else a.cli_runs):
+        out = Path(tempfile.mkdtemp(dir=tmp)) / "report"
+        cmd = [sys.executable, *start, "tonight", "--site", a.site, "--date", a.date, "-o", str(out)]
+        if first:
+            with tempfile.TemporaryDirectory() as cache:
+                wall, cpu = run_cpu(cmd, dict(env, EVKAT_CACHE_DIR=cache, NUMBA_CACHE_DIR=cache))
+        else:
+            wall, cpu = run_cpu(cmd, env)
+        walls.append(wall)
+        cpus.append(cpu)
+    line(wall_label, (statistics.median(walls), min(walls)), "s", 1.0)
+    line(cpu_label, (statistics.median(cpus), min(cpus)), "s", 1.0)
 
 
 def run_cpu(cmd, env):
