@@ -276,10 +276,12 @@ def write_video(path, frames, *, fps: float = 10.0, metadata=None) -> Path:
 
 
 def describe(metadata) -> str:
-    """``metadata`` as one line, ``key=value`` pairs joined by ``"; "`` (floats to 10
-    significant digits), as a video records it; "" for none."""
-    return "; ".join(f"{k}={v:.10g}" if isinstance(v, float) else f"{k}={v}"
-                     for k, v in (metadata or {}).items())
+    """``metadata`` as one line, ``key=value`` pairs joined by ``"; "`` (the values as the
+    picture files write them, :func:`evkat.pictures.output.metadata_text`), as a video
+    records it; "" for none."""
+    from ..pictures.output import metadata_text
+
+    return "; ".join(f"{k}={v}" for k, v in metadata_text(metadata).items())
 
 
 def _first(frames):

@@ -73,7 +73,9 @@ def _float_image(image, ext):
     return np.ascontiguousarray(a, dtype=np.float32)
 
 
-def _text(metadata):
+def metadata_text(metadata) -> dict:
+    """``metadata`` as the strings a file records: str → str, floats to 10 significant digits
+    (PNG text chunks, HDR comment lines, a video's description)."""
     return {str(k): (f"{v:.10g}" if isinstance(v, float) else str(v)) for k, v in (metadata or {}).items()}
 
 
@@ -88,7 +90,7 @@ def png_bytes(image, metadata=None, *, compress_level=1) -> bytes:
 
     a = _bytes_image(image)
     info = PngImagePlugin.PngInfo()
-    for k, v in _text(metadata).items():
+    for k, v in metadata_text(metadata).items():
         info.add_text(k, v)
     buf = io.BytesIO()
     Image.fromarray(a, "RGBA" if a.shape[2] == 4 else "RGB").save(
@@ -123,7 +125,7 @@ def hdr_bytes(image, metadata=None) -> bytes:
     if (a < 0).any():
         raise EvkatError("a Radiance .hdr file cannot hold negative values; nothing was written")
     head = ["#?RADIANCE", "# written by evkat"]
-    head += [f"# evkat {k}={v}" for k, v in _text(metadata).items()]
+    head += [f"# evkat {k}={v}" for k, v in metadata_text(metadata).items()]
     head += ["FORMAT=32-bit_rle_rgbe", "", f"-Y {a.shape[0]} +X {a.shape[1]}", ""]
     body = imagecodecs.rgbe_encode(a, header=False, rle=True)
     return "\n".join(head).encode("ascii", "replace") + body

@@ -70,6 +70,7 @@ from ..errors import EvkatError
 # The sky models a caller can choose, and the one predictions default to: defined with the
 # product's choices (evkat.limits), where the faces read them without loading the kernels.
 from ..limits import MODELS, PREDICTION_MODEL  # noqa: F401 - re-exported
+from ..astro.position import lagrange_weights
 from . import paper
 from .floor import NATURAL_ZENITH_MAG, natural_glow
 from .moonlight import (MOON_COLOUR, NIGHTGLOW_W3, moon_sun_ratio, paper_extinction,
@@ -308,9 +309,15 @@ def sea_level_zenith(sun_zenith, *, turbidity=3.0, ozone_du=300.0, atmosphere=pa
     alone (W3 without the nightglow constant, as the mode's own floor replaces it)."""
     sea = paper.scene_terms(sun_zenith, altitude_km=0.0, turbidity=turbidity, ozone_du=ozone_du,
                             atmosphere=atmosphere)
-    W = np.asarray(sea.W3, float)
-    W = np.maximum(W - NIGHTGLOW_W3, 0.0) if floor else W
-    return 1e4 * W[..., None] * _zenith_F(sea)
+    return _scattered_zenith(sea.W3, _zenith_F(sea), floor)
+
+
+def _scattered_zenith(W3, F, floor):
+    """1e4·W3·F, cd/m² (S + (3,)): the zenith luminance of a scene from its W3 and zenith F
+    (:func:`_zenith_F`); with ``floor``, of the scattered light alone (W3 without its nightglow
+    constant, as :func:`evkat.sky.moonlight.without_nightglow` gives it, without a new Scene)."""
+    W = np.asarray(W3, float)
+    return 1e4 * (np.maximum(W - NIGHTGLOW_W3, 0.0) if floor else W)[..., None] * F
 
 
 #: :func:`_sea_level_zenith_at`'s table: its step in θs (degrees), the cells of one chunk (a
@@ -326,11 +333,11 @@ def _sea_level_zenith_at(sun_zenith, turbidity, ozone_du, atmosphere, floor):
     twilight above sea level needs it, and the direct value costs a second scene (~75 µs, a
     tenth of the picture). So for each air it is tabulated in θs, every :data:`SEA_STEP_DEG`, a
     chunk of :data:`SEA_CHUNK_CELLS` cells at a time as pictures need them (one vectorised
-    evaluation of ~170 θs, ~0.2 ms), and interpolated cubically in its logarithm (4-point
+    evaluation of 163 θs, ~0.9 ms), and interpolated cubically in its logarithm (4-point
     Lagrange). Each cell checks itself when its chunk is made: at its quarter, middle and
     three-quarter points the table must be within :data:`SEA_TOLERANCE` of the direct value
     in every channel, or the cell's θs are computed directly (the model's kinks in θs, e.g.
-    at 91.0°, 91.8° and 92.35° for T = 3, and light that underflows to 0 from ~118°).
+    at 91.0°, 91.8° and 92.35° for T = 3, and light that underflows to 0, from ~113°).
     tests/test_measured.py checks the table against the direct value at random θs and airs."""
     step = SEA_STEP_DEG * SEA_CHUNK_CELLS
     k = int((sun_zenith - 90.0) // step)
@@ -341,6 +348,7 @@ def _sea_level_zenith_at(sun_zenith, turbidity, ozone_du, atmosphere, floor):
         return sea_level_zenith(sun_zenith, turbidity=turbidity, ozone_du=ozone_du,
                                 atmosphere=atmosphere, floor=floor)
     x = f - cell
+    # evkat.astro.position.lagrange_weights(x), in floats: its numpy costs 5 µs more for a point.
     w = ((x - 1.0) * (x - 2.0) * x / -6.0, (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0,
          (x + 1.0) * x * (x - 2.0) / -2.0, (x + 1.0) * x * (x - 1.0) / 6.0)
     return np.exp(w[0] * logs[cell] + w[1] * logs[cell + 1] + w[2] * logs[cell + 2]
@@ -360,9 +368,7 @@ def _sea_chunk(k, turbidity, ozone_du, atmosphere, floor):
     L, want = both[:nodes.size], both[nodes.size:].reshape(n, 3, 3)
     with np.errstate(divide="ignore", invalid="ignore"):
         logs = np.log(L)
-        x = probes.reshape(n, 3) - np.arange(n)[:, None]
-        w = np.stack([(x - 1) * (x - 2) * x / -6, (x + 1) * (x - 1) * (x - 2) / 2,
-                      (x + 1) * x * (x - 2) / -2, (x + 1) * x * (x - 1) / 6], axis=-1)
+        w = lagrange_weights(probes.reshape(n, 3) - np.arange(n)[:, None])  # (n, 3, 4)
         taps = logs[np.arange(n)[:, None] + np.arange(4)[None, :]]  # (n, 4, 3)
         est = np.exp(np.einsum("npt,ntc->npc", w, taps))
         off = np.abs(est / want - 1.0)
@@ -568,11 +574,9 @@ def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, oz
     bright = grey
     Fz = _zenith_F(scene)  # the zenith's F, for correction 2 and the exposure alike
     if params.altitude_twilight and float(scene.altitude_km) > 0.0 and ts > 90.0:
-        # 1e4·W3·F of the scattered light: W3 without its nightglow constant with the mode's
-        # own floor, as without_nightglow gives it, without building another Scene.
-        own = 1e4 * (max(W3 - NIGHTGLOW_W3, 0.0) if params.floor else W3) * Fz
-        bright = bright * altitude_factor(scene, zenith=own, sea_zenith=_sea_level_zenith_at(
-            ts, turbidity, ozone_du, atmosphere, params.floor))
+        bright = bright * altitude_factor(
+            scene, zenith=_scattered_zenith(W3, Fz, params.floor),
+            sea_zenith=_sea_level_zenith_at(ts, turbidity, ozone_du, atmosphere, params.floor))
     gain = np.asarray(params.gains, float) * bright
     shape, floor = _rows(tv, float(scene.altitude_km), turbidity, ozone_du, params)
     row_floor = floor / (1e4 * W3) if params.floor else np.zeros(tv.shape)
