@@ -327,6 +327,8 @@ def test_plot_zenith_range_of_nights(tmp_path):
     assert r.returncode == 0, r.stderr
     with Image.open(out) as im:
         assert im.size[0] >= 1000
+        assert im.text["Description"] == ("zenith sky brightness, Royal Observatory Greenwich, "
+                                          "nights of 2026-06-01 to 2026-06-29; sky model: measured")
 
 
 @pytest.mark.parametrize("args, words", [

@@ -95,13 +95,9 @@ def run(args) -> int:
         curves.append(sky_from_args(args, n).curve)
     if len(curves) == 1:
         fig = plots.zenith_figure(curves[0], now=now_from_args(args)[0])
-        meta = plots.zenith_metadata(curves[0])
     else:
         fig = plots.nights_figure(curves)
-        meta = plots.figure_metadata(
-            f"zenith sky brightness, {site.name or f'{site.latitude:.4f}, {site.longitude:.4f}'}, "
-            f"nights of {dates[0]:%Y-%m-%d} to {dates[-1]:%Y-%m-%d}", curves[0].model)
-    plots.save_figure(fig, out, meta)
+    plots.save_figure(fig, out, plots.zenith_metadata(*curves))
     print(out)
     return 0
 

@@ -340,12 +340,14 @@ def figure_metadata(what: str, model: str) -> dict:
     return {"Software": f"evkat {__version__}", "Description": f"{what}; sky model: {model}"}
 
 
-def zenith_metadata(curve) -> dict:
-    """:func:`figure_metadata` of a night's zenith figure (:func:`zenith_figure`)."""
-    site = curve.site
+def zenith_metadata(*curves) -> dict:
+    """:func:`figure_metadata` of a night's zenith figure (:func:`zenith_figure`), or of several
+    nights' (:func:`nights_figure`), from their curves (one site and model)."""
+    site, first, last = curves[0].site, curves[0].date, curves[-1].date
     name = getattr(site, "name", None) or f"{site.latitude:.4f}, {site.longitude:.4f}"
-    return figure_metadata(f"zenith sky brightness, {name}, night of {curve.date:%Y-%m-%d}",
-                           curve.model)
+    when = (f"night of {first:%Y-%m-%d}" if len(curves) == 1
+            else f"nights of {first:%Y-%m-%d} to {last:%Y-%m-%d}")
+    return figure_metadata(f"zenith sky brightness, {name}, {when}", curves[0].model)
 
 
 #: figure_metadata's keys as each format names them (matplotlib's savefig ``metadata``).
