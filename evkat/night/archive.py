@@ -216,15 +216,14 @@ def recorded(model, place, sqm, bortle) -> dict:
     (schema metadata, keys ``evkat.*``): the software, the sky model, the place and darkness
     given for every log (absent: each log's header's, no artificial light)."""
     from .. import __version__
+    from ..pictures.output import metadata_text
 
     out = {"evkat.software": f"evkat {__version__}", "evkat.model": model}
-    for key, value in zip(("latitude", "longitude", "height_m"), place):
+    for key, value in zip(("latitude", "longitude", "height_m", "sqm", "bortle"),
+                          (*place, sqm, bortle)):
         if value is not None:
-            out[f"evkat.{key}"] = f"{float(value):.10g}"
-    for key, value in (("sqm", sqm), ("bortle", bortle)):
-        if value is not None:
-            out[f"evkat.{key}"] = f"{float(value):.10g}"
-    return out
+            out[f"evkat.{key}"] = float(value)
+    return metadata_text(out)
 
 
 def _results(tasks, scheduler, workers):
