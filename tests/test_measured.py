@@ -322,8 +322,9 @@ def test_a_pictures_twilight_offset_is_the_arrays():
     ts = np.r_[rng.uniform(85.0, 130.0, 5000), 90.0 + np.array(msky.TWILIGHT_KNOTS),
                90.0 + np.arange(0.0, 18.0, 0.002)]
     want = msky.twilight_offset(ts, msky.MEASURED.twilight)
-    got = np.array([msky._twilight_offset_one(float(t), msky.MEASURED.twilight) for t in ts])
+    got = np.array([msky.twilight_offset(float(t), msky.MEASURED.twilight) for t in ts])
     np.testing.assert_array_equal(got, want)
+    assert msky.twilight_offset(100.0, None) == 0.0
 
 
 def test_the_altitude_factor_of_one_scene_is_the_arrays():

@@ -179,6 +179,8 @@ def twilight_offset(sun_zenith, rates, knots=TWILIGHT_KNOTS):
     held beyond 18°).
     ``rates`` None: 0 (the paper's curve).
     """
+    if rates is not None and knots is TWILIGHT_KNOTS and np.ndim(sun_zenith) == 0:
+        return np.float64(_twilight_offset_one(float(sun_zenith), rates))  # a picture's Sun
     knots, at_knots = _knot_magnitudes(None if rates is None else tuple(map(float, rates)),
                                        tuple(map(float, knots)))
     # np.minimum/np.maximum: np.clip's values, ~5 µs less for the one Sun of a picture.
@@ -568,7 +570,7 @@ def picture_terms(sun_zenith, view_zenith, *, altitude_km=0.0, turbidity=3.0, oz
     # brightness ones (2, 3 and the floor's bookkeeping), then the colour gains (4).
     grey = 1.0  # the grey factors (numpy on (3,) arrays costs ~1 µs an operation here)
     if ts > 90.0 and params.twilight is not None:
-        grey = 10.0 ** (-0.4 * _twilight_offset_one(ts, params.twilight))
+        grey = 10.0 ** (-0.4 * float(twilight_offset(ts, params.twilight)))
     if params.floor:
         grey *= max(W3 - NIGHTGLOW_W3, 0.0) / W3
     bright = grey
