@@ -154,5 +154,21 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def console() -> int:
+    """The ``evkat`` command itself (pyproject's ``[project.scripts]`` and ``python -m evkat``):
+    :func:`main` on ``sys.argv``, then the process's objects frozen out of the collector.
+
+    Frozen, the objects numba, LLVM and matplotlib made (some 300,000) are skipped by the
+    interpreter's last garbage collections at exit, which otherwise walk them all: 0.1-0.2 s
+    of a later ``evkat tonight``. Everything is still torn down (modules, atexit handlers,
+    files). Not in :func:`main`, which a caller in the same process (a test) goes on after.
+    """
+    import gc
+
+    status = main()
+    gc.freeze()
+    return status
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console())

@@ -25,6 +25,23 @@ def test_every_command_is_registered():
     assert set(sub.choices) == set(cli.COMMANDS)
 
 
+def test_the_evkat_command_freezes_its_objects_before_exiting(monkeypatch):
+    """pyproject's ``evkat`` script and ``python -m evkat`` are one function: :func:`cli.main`,
+    then ``gc.freeze`` (the interpreter's collections at exit then skip numba's and
+    matplotlib's objects: 0.1-0.2 s of a later run). ``main`` itself does not freeze: a
+    caller in the same process goes on."""
+    import gc
+    import tomllib
+
+    scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"evkat": "evkat.cli:console"}
+    assert "console()" in (REPO / "evkat" / "__main__.py").read_text()
+    calls = []
+    monkeypatch.setattr(cli, "main", lambda: calls.append("main") or 3)
+    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    assert cli.console() == 3 and calls == ["main", "freeze"]
+
+
 def test_unknown_command_is_a_one_line_error():
     r = run("no-such-command")
     assert r.returncode == 2
