@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from evkat.errors import EvkatError
-from evkat.sky import paper
+from evkat.sky import paper, photometry
 from evkat.sky.floor import (BORTLE_SQM, BORTLE_SQM_RANGES, NATURAL_ZENITH_MAG, artificial_glow,
                              bortle_to_sqm, natural_glow, site_sqm, van_rhijn)
 from evkat.sky.glow import night_sky
 
 
 def mag(x):
-    return paper.luminance_to_mag(x)
+    return photometry.luminance_to_mag(x)
 
 
 def test_natural_zenith_is_the_default_and_independent_of_altitude():

@@ -12,7 +12,7 @@ import pytest
 from evkat import sky
 from evkat.errors import EvkatError
 from evkat.sky import measured as msky
-from evkat.sky import paper
+from evkat.sky import paper, photometry
 from evkat.sky.floor import NATURAL_ZENITH_MAG
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -57,13 +57,13 @@ def test_unknown_model_is_one_clear_error():
 def test_night_floor_independent_of_altitude(H):
     """Sun 30° down: the zenith is the natural glow, 21.9 mag/arcsec², at every altitude (the
     paper's floor is 21.80 at sea level and 22.16 at 2.635 km)."""
-    m = paper.luminance_to_mag(sky.zenith_luminance(120.0, model="measured", altitude_km=H))
+    m = photometry.luminance_to_mag(sky.zenith_luminance(120.0, model="measured", altitude_km=H))
     assert m == pytest.approx(NATURAL_ZENITH_MAG, abs=0.005)
 
 
 def test_paper_floor_depends_on_altitude():
     """The paper's own floor moves with altitude (what correction 1 removes), as documented."""
-    m = paper.luminance_to_mag(paper.zenith_luminance(120.0, altitude_km=np.array([0.0, 2.635])))
+    m = photometry.luminance_to_mag(paper.zenith_luminance(120.0, altitude_km=np.array([0.0, 2.635])))
     assert m[0] == pytest.approx(21.80, abs=0.01) and m[1] == pytest.approx(22.16, abs=0.01)
 
 
@@ -76,7 +76,7 @@ def test_twilight_does_not_darken_with_altitude(ts):
     np.testing.assert_allclose(Y[1], Y[0], rtol=1e-4)
     np.testing.assert_allclose(Y[2], Y[0], rtol=1e-4)
     # ... where the paper's zenith darkens by 0.3–0.9 mag from 0 to 2.635 km.
-    drop = paper.luminance_to_mag(paper.zenith_luminance(ts, altitude_km=2.635) / paper.zenith_luminance(ts) * 108000.0)
+    drop = photometry.luminance_to_mag(paper.zenith_luminance(ts, altitude_km=2.635) / paper.zenith_luminance(ts) * 108000.0)
     assert drop > 0.25
 
 

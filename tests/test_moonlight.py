@@ -7,7 +7,7 @@ import pytest
 
 from evkat.astro.moon import moon_magnitude
 from evkat.errors import EvkatError
-from evkat.sky import paper
+from evkat.sky import paper, photometry
 from evkat.sky.moonlight import (MOON_COLOUR, NANOLAMBERT, NIGHTGLOW_W3, ks_air_mass,
                                  ks_moon_illuminance, ks_moonlight, ks_moonlight_nl,
                                  ks_scattering, mag_to_nanolamberts, moon_sun_ratio,
@@ -43,7 +43,7 @@ def test_ks_conversion_agrees_with_the_papers_independent_one():
     # are two published conversions of V mag/arcsec²: within 1 % over the night's range.
     v = np.linspace(15.0, 23.0, 33)
     ks = mag_to_nanolamberts(v) * NANOLAMBERT
-    assert np.max(np.abs(ks / paper.mag_to_luminance(v) - 1.0)) < 0.01
+    assert np.max(np.abs(ks / photometry.mag_to_luminance(v) - 1.0)) < 0.01
     assert np.allclose(nanolamberts_to_mag(mag_to_nanolamberts(v)), v, atol=1e-12)
 
 
@@ -110,7 +110,7 @@ def test_paper_moonlight_properties():
     zs = np.linspace(80.0, 110.0, 61)
     lz = paper_moonlight(zs, 0.0, 0.0, -12.7)
     assert np.all(np.diff(lz) < 0.0)
-    assert float(paper.luminance_to_mag(paper_moonlight(100.0, 0.0, 0.0, -12.7))) > 30.0
+    assert float(photometry.luminance_to_mag(paper_moonlight(100.0, 0.0, 0.0, -12.7))) > 30.0
 
 
 def test_the_two_models_agree_for_a_high_moon():
@@ -119,8 +119,8 @@ def test_the_two_models_agree_for_a_high_moon():
     k = float(paper_extinction())
     assert 0.15 < k < 0.3
     for zm in (20.0, 40.0, 60.0, 70.0):
-        p = paper.luminance_to_mag(paper_moonlight(zm, 0.0, 0.0, -12.0))
-        q = paper.luminance_to_mag(ks_moonlight(0.0, zm, zm, -12.0, k))
+        p = photometry.luminance_to_mag(paper_moonlight(zm, 0.0, 0.0, -12.0))
+        q = photometry.luminance_to_mag(ks_moonlight(0.0, zm, zm, -12.0, k))
         assert abs(float(p - q)) < 0.5, (zm, p, q)
 
 

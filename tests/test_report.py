@@ -443,6 +443,27 @@ def test_the_figure_drawn_in_a_second_process_is_the_one_drawn_here(night_sky_no
     assert Image.open(__import__("io").BytesIO(png)).size == (1210, 962)
 
 
+def test_the_figure_is_drawn_without_numba_and_the_model(night_sky_now, tmp_path):
+    """What the second process does (:func:`evkat.night.figure_process.serve`: unpickle the
+    curve, draw it, encode the PNG) imports neither numba nor the sky model: the curve's class
+    (:mod:`evkat.night.curve`) and the figure need only the numba-free conversion
+    (:mod:`evkat.sky.photometry`) and Table 1. That spares the process 0.15-0.2 s of CPU."""
+    import pickle
+
+    result, now = night_sky_now
+    job = tmp_path / "job.pickle"
+    job.write_bytes(pickle.dumps((result.curve, _plot(result, now))))
+    code = ("import pickle, sys; from evkat.night.plots import figure_png, zenith_figure; "
+            f"curve, kw = pickle.loads(open({str(job)!r}, 'rb').read()); "
+            "assert figure_png(zenith_figure(curve, **kw)).startswith(b'\\x89PNG'); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite') "
+            "or m in ('evkat.sky.paper', 'evkat.night.twilight')))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, PYTHONPATH=str(REPO)))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
+
+
 @pytest.mark.parametrize("cores, load, spare", [(1, 0.0, False), (2, 0.3, True),
                                                   (2, 1.5, False), (8, 2.2, True)])
 def test_a_second_process_only_with_a_core_to_run_on(cores, load, spare, night_sky_now,

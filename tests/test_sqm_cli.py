@@ -79,7 +79,7 @@ def test_prediction_follows_the_sun():
     """Darker as the Sun sinks, near the paper's measured Table 1 (Sun zenith 96° → 13,
     102° → 20 mag/arcsec²; 1-minute samples put the zenith within 0.15° of those), flat
     once the Sun is 20° down on a night the Moon is down (2019-05-04, new Moon)."""
-    from evkat.night.twilight import TABLE1
+    from evkat.sky.measurements import TABLE1
     # 2019-05-04, Cork: evening twilight spans these UTC times; the new Moon is down.
     t = np.datetime64("2019-05-04T19:30") + np.arange(0, 300) * np.timedelta64(1, "m")
     mag, sun = predicted_zenith_mag(t, 52.2533, -8.3605, 80.0)

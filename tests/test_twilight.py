@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from evkat import sky
-from evkat.night import twilight
+from evkat.astro.events import SKY_STATES, SUNSET_ELEVATION
+from evkat.night import curve as zcurve, twilight
+from evkat.sky.measurements import TABLE1
 from evkat.errors import EvkatError
 
 ephem = pytest.importorskip("ephem")
@@ -35,7 +37,7 @@ def _table1_rows(block):
 def test_table1_is_the_papers():
     """Table 1 as the paper prints it (tests/data/paper/table1.txt, the table quoted verbatim)."""
     text = TABLE1_EXCERPT.read_text(encoding="utf-8")
-    assert _table1_rows(text[:text.index("Table 1")]) == twilight.TABLE1
+    assert _table1_rows(text[:text.index("Table 1")]) == TABLE1
 
 
 def test_table1_excerpt_is_quoted_verbatim(shared):
@@ -68,15 +70,15 @@ def test_crossings_of_a_linear_ramp_are_exact():
     start = dt.datetime(2026, 1, 1, 16, 0, tzinfo=VIENNA)
     times, el = _ramp(start, 120, 3.0, -0.2)  # 3° to −21° in two hours
     for level in (0.0, -6.0, -12.0, -18.0, -7.3):
-        (c,) = twilight._crossings(times, el, level, VIENNA)
+        (c,) = zcurve._crossings(times, el, level, VIENNA)
         expected = start + dt.timedelta(minutes=(3.0 - level) / 0.2)
         assert abs((c.time - expected).total_seconds()) < 1e-3
         assert not c.rising and c.time.tzinfo is VIENNA
-    assert twilight._crossings(times, el, 10.0, VIENNA) == []
+    assert zcurve._crossings(times, el, 10.0, VIENNA) == []
 
 
 def _curve(times, el, tz=VIENNA):
-    return twilight.ZenithCurve(
+    return zcurve.ZenithCurve(
         site=None, date=dt.date(2026, 1, 1), time_utc=times, local=twilight.to_local(times, tz),
         sun_elevation=el, sun_azimuth=np.zeros_like(el), luminance=sky.zenith_luminance(90 - el),
         turbidity=3.0, ozone_du=300.0, altitude_km=0.0)
@@ -97,13 +99,13 @@ def test_states_tile_the_night_at_the_twilight_thresholds():
     for (_, _, end), (_, begin, _) in zip(spans, spans[1:]):
         assert end == begin
     # Evening boundaries sit where the ramp passes −0.833, −6, −12 and −18°.
-    for (_, _, end), level in zip(spans, (twilight.SUNSET_ELEVATION, -6, -12, -18)):
+    for (_, _, end), level in zip(spans, (SUNSET_ELEVATION, -6, -12, -18)):
         expected = start + dt.timedelta(minutes=(5.0 - level) / 0.2)
         assert abs((end - expected).total_seconds()) < 1e-3
 
 
 def test_state_of_elevation():
-    names = [twilight.SKY_STATES[i][0] for i in twilight.state_of([10, -0.5, -1, -6.5, -13, -40])]
+    names = [SKY_STATES[i][0] for i in zcurve.state_of([10, -0.5, -1, -6.5, -13, -40])]
     assert names == ["day", "day", "civil twilight", "nautical twilight",
                      "astronomical twilight", "night"]
 
@@ -113,7 +115,7 @@ def test_table1_markers_carry_the_measured_luminance():
     times, el = _ramp(start, 150, 5.0, -0.2)
     markers = _curve(times, el).table1_markers()
     assert [round(c.sun_zenith) for c, _ in markers] == [90, 93, 96, 99, 102, 105]
-    for (c, lum), (_, mag) in zip(markers, twilight.TABLE1):
+    for (c, lum), (_, mag) in zip(markers, TABLE1):
         # Yz = 108·10^(−0.4·Iz) kcd/m² (Section 3.13).
         assert lum == pytest.approx(108e3 * 10 ** (-0.4 * mag))
 
@@ -176,7 +178,7 @@ def test_curve_is_the_model_at_pyephems_sun(night_curve):
     # The whole sky (Issue 11): the components sum to the total, each counted once; sunlight
     # is the paper's model without its nightglow constant, which the natural glow replaces.
     parts = curve.components
-    np.testing.assert_allclose(sum(parts[n] for n in twilight.COMPONENTS), curve.luminance,
+    np.testing.assert_allclose(sum(parts[n] for n in zcurve.COMPONENTS), curve.luminance,
                                rtol=1e-12)
     paper = sky.zenith_luminance(90.0 - curve.sun_elevation, altitude_km=curve.altitude_km,
                                  turbidity=curve.turbidity, ozone_du=curve.ozone_du)

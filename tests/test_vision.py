@@ -14,7 +14,7 @@ import pytest
 
 from evkat.errors import EvkatError
 from evkat.sky import vision
-from evkat.sky.paper import MAG0_LUMINANCE
+from evkat.sky.photometry import MAG0_LUMINANCE
 
 
 def _luminance(mu):

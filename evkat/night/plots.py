@@ -26,10 +26,11 @@ from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.ticker import (FixedLocator, FormatStrFormatter, FuncFormatter,  # noqa: E402
                                MultipleLocator, NullFormatter, NullLocator)
 
-from .. import files, sky  # noqa: E402
+from .. import files  # noqa: E402
 from ..errors import EvkatError  # noqa: E402
 from ..astro.events import DUSKS, SKY_STATES  # noqa: E402
 from ..sky.measurements import TABLE1  # noqa: E402
+from ..sky.photometry import luminance_to_mag, mag_to_luminance  # noqa: E402
 
 #: Figure file types :func:`save_figure` writes, by extension.
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
@@ -64,10 +65,10 @@ def _mag_axis(ax, side="right"):
     """
     def to_mag(L):
         with np.errstate(divide="ignore", invalid="ignore"):
-            return sky.luminance_to_mag(np.clip(L, 1e-300, None))
+            return luminance_to_mag(np.clip(L, 1e-300, None))
 
     def to_lum(m):
-        return sky.mag_to_luminance(m)
+        return mag_to_luminance(m)
 
     sec = ax.secondary_yaxis(side, functions=(to_mag, to_lum))
     sec.set_ylabel("Zenith surface brightness (mag/arcsec²)")
@@ -101,7 +102,7 @@ def _luminance_limits(values):
 
 def zenith_figure(curve, *, now: _dt.datetime | None = None, title: str | None = None,
                   size=(11.0, 7.0), dpi=110, dark_windows=None, limit=None) -> Figure:
-    """The zenith brightness of one night (:class:`evkat.night.twilight.ZenithCurve`).
+    """The zenith brightness of one night (:class:`evkat.night.curve.ZenithCurve`).
 
     ``now`` (an aware datetime) draws a "now" line when it falls inside the curve's span.
     ``dark_windows`` (default the curve's own, :meth:`~ZenithCurve.dark_windows`) are hatched.
@@ -283,7 +284,7 @@ def nights_figure(curves, *, title: str | None = None, size=(11.0, 6.5), dpi=110
         ax.plot(hours, curve.luminance, color=color, lw=1.8, label=f"{curve.date:%Y-%m-%d}")
         lum_all.append(curve.luminance)
     for zenith, mag in TABLE1:
-        ax.axhline(sky.mag_to_luminance(mag), color="#777777", lw=0.7, ls=":", zorder=0)
+        ax.axhline(mag_to_luminance(mag), color="#777777", lw=0.7, ls=":", zorder=0)
     ax.set_yscale("log")
     ax.set_ylim(*_luminance_limits(np.concatenate(lum_all)))
     ax.yaxis.set_minor_locator(NullLocator())

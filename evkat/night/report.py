@@ -127,7 +127,7 @@ def render_previews(folder: Path, events, *, turbidity: float, ozone_du: float,
     the site's darkness ``sqm`` (:func:`evkat.pictures.render.panorama`), and the stars,
     planets and Moon drawn (named with ``labels``); ``display``: 'paper', 'camera' or 'eye'
     (:mod:`evkat.pictures.display`); ``model``: the sky model, "paper" or "measured" (the
-    night's, :attr:`evkat.night.twilight.ZenithCurve.model`)."""
+    night's, :attr:`evkat.night.curve.ZenithCurve.model`)."""
     from ..pictures import render
     from ..pictures.output import save
     from .timelapse import label_image, night_objects
@@ -177,7 +177,7 @@ def write_report(folder, *, site, night, curve, air, now: _dt.datetime | None = 
                  display: str = "paper", seen=None, figure=None) -> Path:
     """Write tonight's report into ``folder`` (replaced atomically) and return its path.
 
-    ``curve`` is the night's :class:`evkat.night.twilight.ZenithCurve`, ``air`` its
+    ``curve`` is the night's :class:`evkat.night.curve.ZenithCurve`, ``air`` its
     :class:`evkat.night.twilight.AirSettings`; ``event_rows`` and ``moon_rows`` are the table's
     (label, text) rows (default: from the night); ``dark_windows`` the night service's dark
     time (default: the curve's), ``darkness`` its :class:`~evkat.night.service.Darkness`.

@@ -11,7 +11,7 @@ disagree about which night "tonight" is, when its events fall or how dark its ze
 :class:`NightSky` holds the night's parts by name: ``events`` (the ephemeris's
 :class:`~evkat.astro.ephemeris.Night`), ``air`` (the :class:`~evkat.night.twilight.AirSettings`
 it is modelled with), ``darkness`` (the site's darkness, :class:`Darkness`), ``curve`` (the
-:class:`~evkat.night.twilight.ZenithCurve`: the whole sky, Sun, Moon, natural glow and
+:class:`~evkat.night.curve.ZenithCurve`: the whole sky, Sun, Moon, natural glow and
 artificial light) and ``dark_windows`` (dark time: the Sun below −18° and the Moon down). A
 new part (the objects up tonight) is one more field, computed in :func:`night_sky` and named in
 ``as_dict``.
@@ -29,6 +29,7 @@ from ..astro import ephemeris
 from ..errors import EvkatError
 from ..limits import LIMITS, PREDICTION_MODEL, default_model
 from . import twilight
+from .curve import COMPONENTS, ZenithCurve
 
 #: How each sky model is named where a night is shown (``evkat tonight``, the report).
 MODEL_TEXT = {"paper": "paper (the paper's Appendix exactly)",
@@ -125,7 +126,7 @@ class Darkest:
 
 
 def darkest_zenith(curve) -> Darkest:
-    """The darkest span of a :class:`~evkat.night.twilight.ZenithCurve`."""
+    """The darkest span of a :class:`~evkat.night.curve.ZenithCurve`."""
     a, b, m = curve.darkest()
     return Darkest(a, b, m, all_night=a == curve.local[0] and b == curve.local[-1])
 
@@ -185,7 +186,7 @@ class NightSky:
 
     events: object  # evkat.astro.ephemeris.Night
     air: twilight.AirSettings
-    curve: twilight.ZenithCurve
+    curve: ZenithCurve
     darkness: Darkness = Darkness(None, "none")
     seen: object = None  # evkat.night.visibility.Visibility: what the eye sees, when
 
@@ -213,7 +214,7 @@ class NightSky:
         c = self.curve
         i = int(np.nanargmax(c.mag))
         out = {}
-        for name in twilight.COMPONENTS + ("total",):
+        for name in COMPONENTS + ("total",):
             value = float(c.luminance[i] if name == "total" else c.components[name][i])
             out[name] = round(float(sky.luminance_to_mag(value)), 3) if value > 0 else None
         return out

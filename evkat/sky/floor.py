@@ -8,7 +8,7 @@
 
 Both are components of the whole sky (:func:`evkat.sky.glow.night_sky`) and the measured-sky
 mode's floor (:mod:`evkat.sky.measured`). Luminances in cd/m² (≈ V); surface brightness in
-mag/arcsec² (:func:`evkat.sky.paper.luminance_to_mag`). Angles in degrees.
+mag/arcsec² (:func:`evkat.sky.photometry.luminance_to_mag`). Angles in degrees.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ import numpy as np
 
 from ..errors import EvkatError, check_range
 from ..limits import LIMITS
-from .paper import EARTH_RADIUS_KM, mag_to_luminance
+from .paper import EARTH_RADIUS_KM
+from .photometry import mag_to_luminance
 
 _RAD = np.pi / 180.0
 

@@ -16,7 +16,7 @@ The sky's luminance in a direction is the sum of four named components, each cou
   (:func:`artificial_glow`).
 
 All luminances are cd/m² (photometric, ≈ V); surface brightness m = −2.5·log₁₀(L/108 000)
-mag/arcsec² (:func:`evkat.sky.paper.luminance_to_mag`). Angles in degrees.
+mag/arcsec² (:func:`evkat.sky.photometry.luminance_to_mag`). Angles in degrees.
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ import numpy as np
 
 from ..errors import EvkatError, check_range
 from .floor import NATURAL_ZENITH_MAG, artificial_glow, natural_glow, site_sqm
-from .paper import EARTH, LUMA_WEIGHTS, luminance_to_mag
+from .paper import EARTH, LUMA_WEIGHTS
+from .photometry import luminance_to_mag
 from .moonlight import (ks_moonlight, paper_extinction, paper_moonlight_channels,
                         scattered_channels, separation)
 

@@ -71,7 +71,7 @@ from ..errors import EvkatError
 # product's choices (evkat.limits), where the faces read them without loading the kernels.
 from ..limits import MODELS, PREDICTION_MODEL  # noqa: F401 - re-exported
 from ..astro.position import lagrange_weights
-from . import paper
+from . import paper, photometry
 from .floor import NATURAL_ZENITH_MAG, natural_glow
 from .moonlight import (MOON_COLOUR, NIGHTGLOW_W3, moon_sun_ratio, paper_extinction,
                         without_nightglow)
@@ -156,7 +156,7 @@ def standard_twilight_mag(sun_zenith):
     its standard atmosphere (T = 3, 300 DU, sea level): the curve correction 3 replaces."""
     scene = without_nightglow(paper.scene_terms(sun_zenith))
     with np.errstate(divide="ignore"):
-        return paper.luminance_to_mag(_zenith_channels(scene) @ paper.LUMA_WEIGHTS)
+        return photometry.luminance_to_mag(_zenith_channels(scene) @ paper.LUMA_WEIGHTS)
 
 
 #: Step of the tabulated standard curve, degrees (linear interpolation: below 1e-4 mag).

@@ -42,9 +42,6 @@ EARTH_RADIUS_KM = 6371.0
 #: Highest observer altitude accepted, km. The model's exponential layers are thin air above
 #: this (the Kármán line); the paper's examples go to 20 km.
 MAX_ALTITUDE_KM = 100.0
-#: Luminance of a surface brightness of 0 mag/arcsec², cd/m² (Section 3.13: Yz = 108·10^(−0.4·Iz)
-#: kcd/m²).
-MAG0_LUMINANCE = 108000.0
 #: CIE/ITU weights that turn per-channel values into one photometric value (Section 3.15).
 LUMA_WEIGHTS = np.array([0.2125, 0.7154, 0.0721])
 
@@ -685,19 +682,6 @@ def sun_color(sun_zenith, *, altitude_km=0.0, turbidity=3.0, ozone_du=300.0, atm
     Ts = scene_terms(sun_zenith, altitude_km=altitude_km, turbidity=turbidity, ozone_du=ozone_du,
                      atmosphere=atmosphere).sun_transmittance
     return 255.0 * Ts / Ts[..., :1]
-
-
-def luminance_to_mag(luminance_cd_m2):
-    """Surface brightness in mag/arcsec² of a luminance in cd/m² (L = 108000·10^(−0.4·m))."""
-    L = check_range("luminance_cd_m2", luminance_cd_m2, 0.0, np.inf, "a luminance in cd/m² >= 0")
-    with np.errstate(divide="ignore"):  # 0 cd/m² is +inf mag/arcsec²
-        return -2.5 * np.log10(L / MAG0_LUMINANCE)
-
-
-def mag_to_luminance(mag_arcsec2):
-    """Luminance in cd/m² of a surface brightness in mag/arcsec²."""
-    m = check_range("mag_arcsec2", mag_arcsec2, -np.inf, np.inf, "a surface brightness in mag/arcsec²")
-    return MAG0_LUMINANCE * 10.0 ** (-0.4 * m)
 
 
 # --------------------------------------------------------------------------------------------

@@ -39,6 +39,7 @@ from scipy.optimize import least_squares
 from evkat.astro.ozone import sbuv_ozone_du
 from evkat.sky import measured as msky
 from evkat.sky import paper
+from evkat.sky.photometry import luminance_to_mag
 from evkat.sky.floor import artificial_glow
 from evkat.validation import comparison, kider, photometry
 
@@ -225,7 +226,7 @@ def twilight_points(r, gains):
 def twilight_mag(points, rates, select=slice(None), knots=msky.TWILIGHT_KNOTS):
     dm = msky.twilight_offset(points.sun_zenith[select], rates, knots)
     L = points.sun[select] * 10.0 ** (-0.4 * dm) + points.floor[select]
-    return paper.luminance_to_mag(L)
+    return luminance_to_mag(L)
 
 
 def fit_twilight(points, select=None, knots=msky.TWILIGHT_KNOTS):
@@ -269,7 +270,7 @@ def twilight_forms(points, fit):
                                   altitude_km=photometry.PARANAL_ALTITUDE_KM, ozone_du=paranal_ozone())
         floor = msky.natural_glow(0.0, altitude_km=photometry.PARANAL_ALTITUDE_KM)
         dm = msky.twilight_offset(ts, rates, knots)
-        m = paper.luminance_to_mag((L - floor) * 10.0 ** (-0.4 * dm) + floor)
+        m = luminance_to_mag((L - floor) * 10.0 ** (-0.4 * dm) + floor)
         out[name] = (max(v[1] for v in bins.values() if v[0]), float(np.sqrt(np.mean((m - pv) ** 2))))
     return out
 
@@ -325,7 +326,7 @@ def paranal_ozone():
 def patat(params, ts=None):
     """(ζ, Patat V, measured-mode zenith mag) at Paranal's altitude and SBUV ozone."""
     ts = np.linspace(*photometry.PATAT_ZENITH, 101) if ts is None else ts
-    m = paper.luminance_to_mag(msky.zenith_luminance(
+    m = luminance_to_mag(msky.zenith_luminance(
         ts, model="measured", params=params, altitude_km=photometry.PARANAL_ALTITUDE_KM,
         ozone_du=paranal_ozone()))
     return ts, photometry.patat_zenith_v(ts), m
@@ -423,7 +424,7 @@ def compute(kider_data=None, cork_folder=None, *, forms=False, readings=None):
         patat_paper=photometry.patat_comparison(altitude_km=photometry.PARANAL_ALTITUDE_KM)[:3],
         patat_measured=patat(fit),
         table_1_paper=photometry.table_1_comparison()[2],
-        table_1_measured=paper.luminance_to_mag(msky.zenith_luminance(t1, model="measured", params=fit)))
+        table_1_measured=luminance_to_mag(msky.zenith_luminance(t1, model="measured", params=fit)))
     r.models.update(cork_whole_night(r, fit, points))
     out.cork = r
     out.steps = steps(bases, points, fit)

@@ -52,7 +52,7 @@ import numpy as np
 
 from evkat.devices.sqm.clear import clear_mask  # noqa: F401 - the criterion, one home
 from evkat.night.prediction import zenith_prediction
-from evkat.sky import paper
+from evkat.sky import paper, photometry
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = REPO.parent / "shared" / "data" / "sqm" / "cork-2019"
@@ -135,7 +135,7 @@ def compute(folder=DATA):
     r = Readings(seconds, measured, night, clear_mask(seconds, measured), base.sun_elevation,
                  base.moon_elevation, base.moon_illuminated, {})
     h_km = SITE["height_m"] / 1000.0
-    r.models["sun only (today)"] = paper.luminance_to_mag(
+    r.models["sun only (today)"] = photometry.luminance_to_mag(
         paper.zenith_luminance(90.0 - base.sun_elevation, altitude_km=h_km))
     dark_moonless = r.clear & (r.sun_elevation < -18.0) & (r.moon_elevation < -2.0)
     held_out = r.held_out_sqm = _site_sqm_held_out(r, dark_moonless)
