@@ -8,7 +8,7 @@ loaded astropy's tables and compiled nothing else); the command is timed as a us
 a fresh `python -m evkat tonight` process, start-up and imports included, writing its report
 into a temporary folder; then as a user meets it the first time, with an empty numba cache;
 each also as a plain `pip install .` runs it (scipy and cffi, which numba imports when they are
-installed, hidden), and with the report's figure drawn in a second process whatever the load and
+installed, hidden), and with the report's figure drawn in a second process (whatever the cores) and
 in the command's own (evkat.night.figure_process); then the imports that make up its start-up,
 each alone; then where one later and one first run of the command go: CPU time by phase in a fresh process (the imports,
 the night's events, the sky and the curve, the figure, the previews, ...) and, for the first
@@ -96,9 +96,9 @@ def main():
     # scipy.linalg (0.16 s) and cffi's C parser (0.11 s) whenever they are installed.
     command_rows(a, env, ["-c", _PLAIN], "the same without scipy and cffi, wall",
                  "the same without scipy and cffi, CPU")
-    # The report's figure drawn in a second process whatever the load, and in the command's own
-    # (evkat.night.figure_process: the command starts the second one only when the load
-    # average leaves a core free, so the rows above may be either).
+    # The report's figure drawn in a second process, and in the command's own
+    # (evkat.night.figure_process: the command starts the second one wherever it may use two
+    # cores, so on such a machine the rows above are the first kind).
     for label, code in (("in a second process", _TWO_PROCESSES),
                         ("in the same process", _ONE_PROCESS)):
         command_rows(a, env, ["-c", code], f"the same, the figure {label}, wall",
@@ -220,7 +220,7 @@ def _phases_child(argv):
 
     event.register("numba:compile", Compiles())
     # The report's figure is drawn by a second process (evkat.night.figure_process, started
-    # here whatever the load average): how long this one waits for it at the end (wall time),
+    # here whatever the cores): how long this one waits for it at the end (wall time),
     # and the CPU time it took.
     waits = []
     try:
@@ -228,7 +228,7 @@ def _phases_child(argv):
     except ImportError:  # an older tree: the figure is drawn in this process
         figure_process = None
     if figure_process is not None:
-        figure_process.spare_core = lambda: True  # the second process whatever the load
+        figure_process.spare_core = lambda: True  # the second process whatever the cores
         FigureProcess = figure_process.FigureProcess
         result = FigureProcess.result
 
@@ -270,7 +270,7 @@ _PLAIN = (_PLAIN_CODE + "import runpy; sys.argv[0] = 'evkat'; "
           "runpy.run_module('evkat', run_name='__main__', alter_sys=True)")
 # A Python whose sys.executable is empty: evkat.night.figure_process.FigureProcess then starts
 # no second process and the report's figure is drawn in the command's own; and one in which
-# the second process is started whatever the load average.
+# the second process is started whatever the cores.
 _RUN = "sys.argv[0] = 'evkat'; runpy.run_module('evkat', run_name='__main__', alter_sys=True)"
 _ONE_PROCESS = "import sys, runpy; sys.executable = ''; " + _RUN
 _TWO_PROCESSES = ("import sys, runpy, evkat.night.figure_process as f; "

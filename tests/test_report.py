@@ -423,7 +423,7 @@ def test_tonight_leaves_the_garbage_collector_as_it_found_it(tmp_path, capsys):
 
 @pytest.fixture
 def spare_core(monkeypatch):
-    """A second process whatever the machine's load (a shared test machine's may be high)."""
+    """A second process whatever the machine (a test machine's job may be pinned to one core)."""
     from evkat.night import figure_process
 
     monkeypatch.setattr(figure_process, "spare_core", lambda: True)
@@ -464,14 +464,13 @@ def test_the_figure_is_drawn_without_numba_and_the_model(night_sky_now, tmp_path
     assert r.stdout.strip() == "[]"
 
 
-@pytest.mark.parametrize("cores, load, spare", [(1, 0.0, False), (2, 0.3, True),
-                                                  (2, 1.5, False), (8, 2.2, True)])
-def test_a_second_process_only_with_a_core_to_run_on(cores, load, spare, night_sky_now,
-                                                      monkeypatch):
+@pytest.mark.parametrize("cores, spare", [(1, False), (2, True), (8, True)])
+def test_a_second_process_only_with_a_second_core(cores, spare, night_sky_now, monkeypatch):
+    """Whatever the load average (the second process paid at every load measured)."""
     from evkat.night import figure_process
 
     monkeypatch.setattr(figure_process, "_cores", lambda: cores)
-    monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(os, "getloadavg", lambda: (9.0, 9.0, 9.0))
     assert figure_process.spare_core() is spare
     if not spare:
         result, now = night_sky_now

@@ -65,10 +65,9 @@ def tonight(args):
     Every check runs before anything is written."""
     from ..night.figure_process import FigureProcess
 
-    # Where a core is idle, the report's figure is drawn in a second process, started first:
-    # it imports matplotlib while this one imports numba and computes the night's sky (wall
-    # time, not CPU time). It writes nothing; leaving the block ends it, also after a refused
-    # argument.
+    # With a second core, the report's figure is drawn in a second process, started first:
+    # it imports matplotlib while this one imports numba and computes the night's sky. It
+    # writes nothing; leaving the block ends it, also after a refused argument.
     try:
         return _tonight(args, FigureProcess() if args.report else contextlib.nullcontext())
     finally:

@@ -2,11 +2,14 @@
 
 A later ``evkat tonight`` is Python-bound throughout: matplotlib's import (0.25 s) and the
 figure's drawing (0.26 s) on one side, numba's set-up, the night's sky and the 16 previews on
-the other. In a second process the figure's half can run on another core while this one works:
-less wall time where a core is idle, 0.4-0.5 s more CPU time (a second interpreter importing
-numpy, numba and the model again). On a busy machine it made the command slower, so it is
-started only where a whole core is idle (:func:`spare_core`). This module imports nothing
-heavy itself, so the process can be started first.
+the other. In a second process the figure's half runs on another core while this one works.
+The second process imports no numba and no sky model (the curve's class is in
+:mod:`evkat.night.curve`, the conversion in :mod:`evkat.sky.photometry`), so it costs only a
+second interpreter and numpy, 0.14 s of CPU: wall time 1.32 -> 0.90 s on an idle two-core
+machine, and still less with one or both cores busy with other work (1.39 -> 1.23 s, 3.03 ->
+2.55 s; docs/performance.md, "Later runs, fifth pass"). So it is started wherever this process
+may run on two cores (:func:`spare_core`). This module imports nothing heavy itself, so the
+process can be started first.
 """
 
 from __future__ import annotations
@@ -20,12 +23,9 @@ class FigureProcess:
 
     Started early (before the night's sky is computed), it imports matplotlib meanwhile
     (0.25 s), then draws the curve :meth:`submit` sends it (0.26 s) and returns the PNG's
-    bytes, the same bytes :func:`evkat.night.plots.figure_png` makes here. On two idle cores a
-    later ``evkat tonight`` would take about 1.1-1.2 s instead of 1.5 s (an estimate from each
-    process's CPU time: the shared machine it was written on never had a core idle; its CPU
-    time grows by 0.4-0.5 s; docs/performance.md, "Later runs, fourth pass"). The process
-    never touches the report's folder: this one writes the file. Where no process can be
-    started (no ``sys.executable``, a frozen application), where no core is idle for it
+    bytes, the same bytes :func:`evkat.night.plots.figure_png` makes here. The process never
+    touches the report's folder: this one writes the file. Where no process can be started
+    (no ``sys.executable``, a frozen application), where this one may use a single core
     (:func:`spare_core`), or where it fails, :meth:`result` is None and the figure is drawn
     here, as without it. Leaving the block ends the process (killed if still running).
     """
@@ -40,7 +40,7 @@ class FigureProcess:
         self._proc = self._sender = None
         self._started = False
         if not sys.executable or getattr(sys, "frozen", False) or not spare_core():
-            return  # without a core to run on, a second process only adds its start-up
+            return  # on one core a second process only adds its start-up
         # The same evkat as this process's, whatever the child's sys.path would find first.
         root = str(Path(__file__).resolve().parent.parent.parent)
         code = ("import sys; r = sys.argv[1]; r in sys.path or sys.path.insert(0, r); "
@@ -116,20 +116,11 @@ class FigureProcess:
 
 
 def spare_core() -> bool:
-    """Whether a second process would find a core to itself: this one may run on two or more,
-    and the load average (where the system keeps one) leaves one of them idle. On a shared
-    two-core machine at loads of 1.5-2.5 the second process made a later ``evkat tonight``
-    slower (wall 1.87 s median against 1.52 s without it, 10 rounds at 1.5-2.1): it can only
-    pay where a core is free (docs/performance.md, "Later runs, fourth pass")."""
-    import os
-
-    cores = _cores()
-    if cores < 2:
-        return False
-    try:
-        return os.getloadavg()[0] < cores - 1
-    except (AttributeError, OSError):  # no load average (Windows): assume a core is free
-        return True
+    """Whether a second process has a core besides this one's: this process may run on two or
+    more. Not the load average: the second process costs 0.14 s of CPU, and a later ``evkat
+    tonight`` was faster with it at every load measured, both cores busy with other work
+    included (docs/performance.md, "Later runs, fifth pass")."""
+    return _cores() >= 2
 
 
 def _cores() -> int:
