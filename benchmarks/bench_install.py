@@ -7,7 +7,7 @@ Installs this checkout into a scratch virtual environment exactly as a user's ``
 from the registry or pip's cache), then runs ``evkat tonight`` from another folder, each time
 as a first run (an empty ``EVKAT_CACHE_DIR``) followed by a later run (the same folder). Prints the build time and
 the wall and CPU seconds of each run (the CPU of the child process, user + system), and how
-many compiled entries numba saved during each (0: nothing compiled). ``EVKAT_SHIP_KERNELS=0``
+many compiled entries each added to the user cache beyond the wheel's (0: nothing compiled). ``EVKAT_SHIP_KERNELS=0``
 set for this script builds the wheel without kernels, for comparison.
 """
 
@@ -26,16 +26,24 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 
 
-def child_run(cmd, env, cwd):
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+def child_run(cmd, env, cwd, cache: Path, shipped: set):
+    """(wall s, CPU s, entries compiled) of one run: compiled are the machine-code files
+    (``*.nbc``) the run added to the user cache beyond those copied from the wheel. Counted from
+    the files rather than numba's NUMBA_DEBUG_CACHE log, whose printing slows the run."""
+    before = _entries(cache)
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     run = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if run.returncode:
         raise SystemExit(run.stderr)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu, (run.stdout + run.stderr).count("[cache] data saved")
+    cpu = (after.ru_utime - usage.ru_utime) + (after.ru_stime - usage.ru_stime)
+    return wall, cpu, len(_entries(cache) - before - shipped)
+
+
+def _entries(folder: Path) -> set:
+    return {p.name for p in folder.glob("*/*.nbc")}
 
 
 def main():
@@ -54,16 +62,19 @@ def main():
               f"{time.perf_counter() - t:.1f} s wall")
         shipped = list((venv / "lib").glob("python*/site-packages/evkat/_kernels/*/*.nbi"))
         print(f"shipped compiled functions: {len(shipped)}")
+        shipped_code = {p.name for p in (venv / "lib").glob(
+            "python*/site-packages/evkat/_kernels/*/*.nbc")}
         work = scratch / "work"
         work.mkdir()
         cmd = [str(venv / "bin" / "evkat"), "tonight"]
         rows = {"first": [], "later": []}
         for i in range(args.runs):
-            env = dict(os.environ, EVKAT_CACHE_DIR=str(scratch / f"cache-{i}"),
-                       NUMBA_DEBUG_CACHE="1")
+            cache = scratch / f"cache-{i}"
+            env = dict(os.environ, EVKAT_CACHE_DIR=str(cache))
             env.pop("PYTHONPATH", None)
+            env.pop("NUMBA_DEBUG_CACHE", None)
             for kind in ("first", "later"):
-                rows[kind].append(child_run(cmd, env, work))
+                rows[kind].append(child_run(cmd, env, work, cache, shipped_code))
         for kind, runs in rows.items():
             walls, cpus, saved = zip(*runs)
             print(f"{kind:5s} run of `evkat tonight`: wall {' / '.join(f'{w:.2f}' for w in walls)} s "
