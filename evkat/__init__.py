@@ -17,3 +17,5 @@ offline where Evkat uses it; a program using astropy itself calls
 """
 
 __version__ = "0.1.0"
+#: How files, pages and logs name the program that made them.
+SOFTWARE = f"evkat {__version__}"

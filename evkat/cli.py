@@ -16,7 +16,7 @@ import sys
 import threading
 import warnings
 
-from . import __version__
+from . import SOFTWARE
 from .commands.common import cli_message, flags_of
 from .errors import EvkatError, EvkatWarning
 from .limits import default_model
@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="evkat",
         description="What will the sky look like, and how bright will it be, from here, tonight?",
     )
-    parser.add_argument("--version", action="version", version=f"evkat {__version__}")
+    parser.add_argument("--version", action="version", version=SOFTWARE)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         try:

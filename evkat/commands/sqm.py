@@ -148,7 +148,7 @@ class _Stop:
 
 
 def _metadata(meter, unit, calibration, first, site, args):
-    from .. import __version__
+    from .. import SOFTWARE
     from ..devices.sqm import Metadata
 
     return Metadata(
@@ -158,7 +158,7 @@ def _metadata(meter, unit, calibration, first, site, args):
         time_synchronization="GPS" if getattr(args, "gps_fix", None) else "computer clock",
         serial_number=str(unit.serial), firmware=unit.firmware,
         cover_offset=args.cover_offset, ix=unit.raw, rx=first.raw, cx=calibration.raw,
-        comments=(f"Logged by evkat {__version__} (evkat sqm)",))
+        comments=(f"Logged by {SOFTWARE} (evkat sqm)",))
 
 
 def run(args) -> int:

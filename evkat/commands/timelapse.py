@@ -74,9 +74,9 @@ def run(args) -> int:
         center_azimuth=args.azimuth, turbidity=air.turbidity, ozone_du=air.ozone_du,
         altitude_km=air.altitude_km, clock=args.clock, sqm=dark.sqm, display=args.display,
         labels=args.labels, model=args.model)
-    from .. import __version__
+    from .. import SOFTWARE
 
-    recorded = {"software": f"evkat {__version__}", "model": args.model, "site": site.name,
+    recorded = {"software": SOFTWARE, "model": args.model, "site": site.name,
                 "latitude": site.latitude, "longitude": site.longitude,
                 "start": times[0].isoformat(timespec="seconds"),
                 "end": times[-1].isoformat(timespec="seconds"), "step": args.step,

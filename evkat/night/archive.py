@@ -215,10 +215,10 @@ def recorded(model, place, sqm, bortle) -> dict:
     """What a Parquet file of :func:`annotate` records of how its predictions were made
     (schema metadata, keys ``evkat.*``): the software, the sky model, the place and darkness
     given for every log (absent: each log's header's, no artificial light)."""
-    from .. import __version__
+    from .. import SOFTWARE
     from ..pictures.output import metadata_text
 
-    out = {"evkat.software": f"evkat {__version__}", "evkat.model": model}
+    out = {"evkat.software": SOFTWARE, "evkat.model": model}
     for key, value in zip(("latitude", "longitude", "height_m", "sqm", "bortle"),
                           (*place, sqm, bortle)):
         if value is not None:

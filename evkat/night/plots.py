@@ -336,9 +336,9 @@ def figure_metadata(what: str, model: str) -> dict:
     shows and with which sky model}; :func:`save_figure` writes it as the format has room for
     it (PNG text chunks; SVG's Dublin Core creator and description; PDF's Creator and
     Subject)."""
-    from .. import __version__
+    from .. import SOFTWARE
 
-    return {"Software": f"evkat {__version__}", "Description": f"{what}; sky model: {model}"}
+    return {"Software": SOFTWARE, "Description": f"{what}; sky model: {model}"}
 
 
 def zenith_metadata(*curves) -> dict:

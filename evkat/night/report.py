@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__, files
+from .. import SOFTWARE, files
 from ..astro.events import BY_NAME, EVENTS, SUN_EVENTS
 from ..errors import EvkatError
 from ..limits import PREDICTION_MODEL
@@ -32,7 +32,7 @@ PREVIEW_EVENTS = tuple((e.name, e.label) for e in SUN_EVENTS)
 #: The Moon's rows of the page's table.
 MOON_EVENTS = tuple((e.name, e.label) for e in EVENTS if e.body == "moon")
 #: Marks an index.html as one of ours: only such a folder is ever replaced.
-GENERATOR = f"evkat {__version__}"
+GENERATOR = SOFTWARE
 #: The footer's words for the sky model (the table's "Sky model" row names it too).
 _MODEL_FOOTER = {"paper": "", "measured": ", with the measured-sky corrections (docs/model.md)"}
 PANORAMA_SIZE = (800, 200)
