@@ -34,7 +34,7 @@ import erfa
 import numpy as np
 
 from ..errors import EvkatError, check_range
-from .position import (SunPosition, celestial_to_intermediate, interpolate_nodes, refracted,
+from .position import (Placed, SunPosition, celestial_to_intermediate, interpolate_nodes, refracted,
                        sun_track, topocentric, tt_ut1, utc_jd)
 from .sites import place
 
@@ -123,7 +123,7 @@ def moon_magnitude(phase_angle_deg, distance_km=MEAN_DISTANCE_KM, sun_distance_a
 
 
 @dataclass(frozen=True)
-class MoonPosition:
+class MoonPosition(Placed):
     """The Moon as seen from a place (arrays shaped like the broadcast inputs).
 
     ``elevation`` (geometric unless ``apparent``) and ``azimuth`` (north through east) of the
@@ -143,19 +143,13 @@ class MoonPosition:
     semidiameter: np.ndarray
     apparent: bool = False
 
-    @property
-    def zenith(self):
-        return 90.0 - self.elevation
-
     def __str__(self):
-        kind = "apparent" if self.apparent else "geometric"
-        e = np.asarray(self.elevation)
+        e, head = self._head("Moon")
         if e.ndim == 0:
-            return (f"Moon elevation {float(e):+.4f}° ({kind}), azimuth {float(self.azimuth):.4f}°,"
+            return (f"{head}, azimuth {float(self.azimuth):.4f}°,"
                     f" {float(self.distance_km):.0f} km, {100 * float(self.illuminated_fraction):.0f}"
                     f" % lit, V {float(self.magnitude):+.2f}")
-        return (f"Moon positions ×{e.size} ({kind}): elevation {np.nanmin(e):+.2f}…"
-                f"{np.nanmax(e):+.2f}°")
+        return head
 
 
 def _observer_distance(cirs_au, ut1_1, ut1_2, latitude, longitude, height_m):

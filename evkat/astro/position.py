@@ -522,8 +522,29 @@ def standard_pressure(height_m):
 # Public API
 
 
+class Placed:
+    """What a body's position seen from a place has besides its own fields (``elevation``,
+    ``azimuth``, degrees, and ``apparent``): the zenith angle the sky model takes, and the
+    start of how it prints."""
+
+    @property
+    def zenith(self):
+        """90° − elevation, degrees."""
+        return 90.0 - self.elevation
+
+    def _head(self, body: str) -> tuple[np.ndarray, str]:
+        """(elevation as an array, "<body> elevation ±e° (kind)" for one position or
+        "<body> positions ×n (kind): elevation lo…hi°" for many)."""
+        kind = "apparent" if self.apparent else "geometric"
+        e = np.asarray(self.elevation)
+        if e.ndim == 0:
+            return e, f"{body} elevation {float(e):+.4f}° ({kind})"
+        return e, (f"{body} positions ×{e.size} ({kind}): elevation {np.nanmin(e):+.2f}…"
+                   f"{np.nanmax(e):+.2f}°")
+
+
 @dataclass(frozen=True)
-class SunPosition:
+class SunPosition(Placed):
     """The Sun as seen from a place: angles in degrees (arrays shaped like the inputs).
 
     ``elevation`` is geometric (airless) unless ``apparent`` is True; ``azimuth`` is from north
@@ -534,17 +555,12 @@ class SunPosition:
     azimuth: np.ndarray
     apparent: bool = False
 
-    @property
-    def zenith(self):
-        return 90.0 - self.elevation
-
     def __str__(self):
-        kind = "apparent" if self.apparent else "geometric"
-        e, a = np.asarray(self.elevation), np.asarray(self.azimuth)
+        e, head = self._head("Sun")
+        a = np.asarray(self.azimuth)
         if e.ndim == 0:
-            return f"Sun elevation {float(e):+.4f}° ({kind}), azimuth {float(a):.4f}°"
-        return (f"Sun positions ×{e.size} ({kind}): elevation {np.nanmin(e):+.2f}…"
-                f"{np.nanmax(e):+.2f}°, azimuth {np.nanmin(a):.2f}…{np.nanmax(a):.2f}°")
+            return f"{head}, azimuth {float(a):.4f}°"
+        return f"{head}, azimuth {np.nanmin(a):.2f}…{np.nanmax(a):.2f}°"
 
 
 def _sun_state(utc, latitude, longitude, height_m):
