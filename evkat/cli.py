@@ -19,6 +19,7 @@ import warnings
 from . import SOFTWARE
 from .commands.common import cli_message, flags_of
 from .errors import EvkatError, EvkatWarning
+from .files import STOP_SIGNALS
 from .limits import default_model
 
 #: Command modules, in the order ``evkat --help`` lists them.
@@ -89,10 +90,6 @@ class Terminated(KeyboardInterrupt):
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
-
-
-#: The signals that end a command like Ctrl-C does.
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
 
 def _stop(signum, _frame):

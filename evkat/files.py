@@ -32,8 +32,11 @@ from .errors import EvkatError
 #: Kernel interfaces that look like folders but never hold output files.
 KERNEL_TREES = (Path("/proc"), Path("/sys"))
 
-#: The signals that stop a command (Ctrl-C; the CLI turns SIGTERM and SIGHUP into an exception).
-_STOPS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+#: The signals that end a command like Ctrl-C does: the CLI turns them into an exception
+#: (:class:`evkat.cli.Terminated`). Those a system lacks (Windows has no SIGHUP) are left out.
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+#: What the last step of writing a file holds off (:func:`_stops_held`): those and Ctrl-C.
+_STOPS = (signal.SIGINT,) + STOP_SIGNALS
 
 
 def reason(exc: OSError) -> str:
