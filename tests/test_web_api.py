@@ -23,6 +23,7 @@ from conftest import REPO
 from PIL import Image
 
 from evkat import sky
+from evkat.errors import EvkatError
 from evkat.web.server import running
 
 
@@ -651,3 +652,45 @@ def test_gps_sentences_with_nan_fields_do_not_break_the_answer():
     assert status == 200, r
     assert r["fix"]["latitude"] == pytest.approx(48.1173)
     assert r["fix"]["altitude_msl"] is None and r["fix"]["hdop"] is None
+
+
+def test_the_gps_watcher_keeps_the_latest_fix_or_error_as_one_line():
+    """A receiver that fails (unplugged, then a message-less error) and then answers: the
+    state says each error's first line (or its type), then the fix with the error cleared;
+    every poll stamps "checked"; stop() ends the thread. Each poll waits at a gate the test
+    opens, so every state is read between two polls."""
+    from evkat.web.gps import GpsWatcher
+
+    class Fix:
+        def as_dict(self):
+            return {"latitude": 1.0}
+
+    answers = [OSError("no such port\nmore"), EvkatError(""), Fix(), Fix()]
+    entered, gate = threading.Semaphore(0), threading.Semaphore(0)
+
+    def reader(port, baud=None, timeout=None):
+        entered.release()
+        gate.acquire()
+        answer = answers.pop(0)
+        if isinstance(answer, Exception):
+            raise answer
+        return answer
+
+    w = GpsWatcher("/dev/fake", interval=0.001, reader=reader).start()
+    states = []
+    try:
+        for _ in range(4):
+            assert entered.acquire(timeout=10)  # poll k is waiting: poll k-1 is stored
+            states.append(w.state())
+            if len(states) == 4:
+                w.stop()
+            gate.release()
+    finally:
+        w.stop()
+        gate.release()
+    w._thread.join(10)
+    assert not w._thread.is_alive()
+    assert [s["error"] for s in states] == ["waiting for a fix from /dev/fake", "no such port",
+                                            "EvkatError", None]
+    assert [s["fix"] for s in states] == [None, None, None, {"latitude": 1.0}]
+    assert states[0]["checked"] is None and all(s["checked"] for s in states[1:])

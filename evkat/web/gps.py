@@ -7,47 +7,32 @@ and asks again every ``interval`` seconds. ``/api/gps`` reports :meth:`GpsWatche
 
 from __future__ import annotations
 
-import threading
 from datetime import datetime, timezone
 
-from ..errors import EvkatError
+from .watcher import Watcher
 
 
-class GpsWatcher:
+class GpsWatcher(Watcher):
     """Latest fix from a serial GPS receiver on ``port``, refreshed in a background thread."""
 
     def __init__(self, port: str, *, baud: int | None = None, interval: float = 10.0,
                  timeout: float = 60.0, reader=None):
         if reader is None:
             from ..devices.gps import read_fix as reader
-        self.port, self.baud, self.interval, self.timeout = port, baud, interval, timeout
+        super().__init__("gps", port, interval)
+        self.baud, self.timeout = baud, timeout
         self._read = reader
-        self._lock = threading.Lock()
         self._fix = None
-        self._error = None
         self._updated = None
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=f"gps {port}", daemon=True)
 
-    def start(self) -> "GpsWatcher":
-        self._thread.start()
-        return self
+    def _poll(self):
+        fix = self._read(self.port, baud=self.baud, timeout=self.timeout)
+        with self._lock:
+            self._fix, self._error = fix, None
+            self._updated = datetime.now(timezone.utc)
 
-    def stop(self):
-        self._stop.set()
-
-    def _run(self):
-        while not self._stop.is_set():
-            try:
-                fix = self._read(self.port, baud=self.baud, timeout=self.timeout)
-                with self._lock:
-                    self._fix, self._error = fix, None
-                    self._updated = datetime.now(timezone.utc)
-            except (EvkatError, OSError) as exc:
-                with self._lock:
-                    self._error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                    self._updated = datetime.now(timezone.utc)
-            self._stop.wait(self.interval)
+    def _failed(self):
+        self._updated = datetime.now(timezone.utc)
 
     def state(self) -> dict:
         """``{"port", "fix": Fix.as_dict() or None, "error": text or None, "checked": ISO time}``."""

@@ -10,16 +10,15 @@ live page draws the readings on its night plot.
 from __future__ import annotations
 
 import collections
-import threading
 from datetime import datetime, timezone
 
-from ..errors import EvkatError
+from .watcher import Watcher
 
 #: Readings kept: 24 hours at one a minute.
 KEEP = 1440
 
 
-class SqmWatcher:
+class SqmWatcher(Watcher):
     """Readings from a meter on ``port``, taken every ``interval`` seconds in a thread."""
 
     def __init__(self, port: str, *, interval: float = 60.0, timeout: float = 5.0,
@@ -28,43 +27,30 @@ class SqmWatcher:
             from ..devices.sqm import Meter
 
             meter = Meter(port, timeout=timeout, reconnect_timeout=max(interval, 10.0))
-        self.port, self.interval = port, float(interval)
+        super().__init__("sqm", port, interval)
         self._meter = meter
-        self._lock = threading.Lock()
         self._readings = collections.deque(maxlen=KEEP)
-        self._error = None
         self._device = None
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=f"sqm {port}", daemon=True)
-
-    def start(self) -> "SqmWatcher":
-        self._thread.start()
-        return self
 
     def stop(self):
-        self._stop.set()
+        """Stop the thread, wait for its last reading, and close the meter."""
+        super().stop()
         if self._thread.is_alive():
             self._thread.join(timeout=self.interval + 10.0)
         self._meter.close()
 
-    def _run(self):
-        while not self._stop.is_set():
-            try:
-                if self._device is None:
-                    unit = self._meter.unit_info()
-                    self._device = f"{self._meter.device_type} serial {unit.serial}"
-                r = self._meter.reading()
-                utc = datetime.now(timezone.utc)
-                with self._lock:
-                    self._readings.append({
-                        "utc": utc.isoformat(timespec="milliseconds").replace("+00:00", "Z"),
-                        "mag_arcsec2": r.mag, "temperature_c": r.temperature_c,
-                        "saturated": r.saturated})
-                    self._error = None
-            except (EvkatError, OSError) as exc:
-                with self._lock:
-                    self._error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            self._stop.wait(self.interval)
+    def _poll(self):
+        if self._device is None:
+            unit = self._meter.unit_info()
+            self._device = f"{self._meter.device_type} serial {unit.serial}"
+        r = self._meter.reading()
+        utc = datetime.now(timezone.utc)
+        with self._lock:
+            self._readings.append({
+                "utc": utc.isoformat(timespec="milliseconds").replace("+00:00", "Z"),
+                "mag_arcsec2": r.mag, "temperature_c": r.temperature_c,
+                "saturated": r.saturated})
+            self._error = None
 
     def state(self) -> dict:
         """``{"port", "device", "readings": [{"utc", "mag_arcsec2", "temperature_c",
