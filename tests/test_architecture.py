@@ -114,3 +114,43 @@ def test_no_import_circle():
         if m not in state:
             visit(m, [])
     assert not cycles, "\n".join(cycles)
+
+
+_KERNEL_DECORATORS = {"njit", "jit", "guvectorize", "vectorize", "lazy"}
+
+
+def _decorator_name(node) -> str:
+    node = node.func if isinstance(node, ast.Call) else node
+    return node.attr if isinstance(node, ast.Attribute) else getattr(node, "id", "")
+
+
+def _imports_jit(node) -> bool:
+    """``from evkat import jit``, ``from .. import jit``, ``from evkat.jit import ...``."""
+    if not isinstance(node, ast.ImportFrom):
+        return False
+    if node.module == "evkat.jit" or (node.level and node.module == "jit"):
+        return True
+    package = node.module == "evkat" or (node.level and node.module is None)
+    return package and any(a.name == "jit" for a in node.names)
+
+
+def test_every_module_with_kernels_imports_jit_before_them():
+    """numba picks a kernel's cache folder when its decorator runs: ``evkat.jit`` (Evkat's user
+    cache, never the installed package) must be imported by then. Each module with compiled
+    kernels imports it itself, above its first kernel, rather than through another import
+    (``evkat.sky`` loads its modules lazily, so ``from .. import sky`` no longer brings it)."""
+    missing, checked = [], 0
+    for path in sorted(PACKAGE.rglob("*.py")):
+        tree = ast.parse(path.read_text(), str(path))
+        kernels = [n.lineno for n in ast.walk(tree)
+                   if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+                   and any(_decorator_name(d) in _KERNEL_DECORATORS for d in n.decorator_list)]
+        if not kernels or path.name == "jit.py":
+            continue
+        checked += 1
+        imports = [n.lineno for n in ast.walk(tree) if _imports_jit(n)]
+        if not imports or min(imports) > min(kernels):
+            missing.append(f"{path.relative_to(PACKAGE.parent)}: first kernel at line "
+                           f"{min(kernels)}, evkat.jit imported at {imports or 'no line'}")
+    assert checked >= 5  # the model, the measured mode, the renderer, the objects, the display
+    assert not missing, "\n".join(missing)

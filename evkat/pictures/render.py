@@ -45,6 +45,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .. import jit  # noqa: F401 - before numba compiles: Evkat's cache folder
 from .. import sky
 from ..errors import EvkatError
 from . import display as _display
