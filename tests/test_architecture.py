@@ -154,3 +154,19 @@ def test_every_module_with_kernels_imports_jit_before_them():
                            f"{min(kernels)}, evkat.jit imported at {imports or 'no line'}")
     assert checked >= 5  # the model, the measured mode, the renderer, the objects, the display
     assert not missing, "\n".join(missing)
+
+
+def test_the_sky_package_resolves_every_name_it_lists():
+    """``evkat.sky`` imports its modules at first use: each listed name is its module's own, and
+    every module of the folder is reachable as an attribute."""
+    import importlib
+
+    from evkat import sky
+
+    files = {p.stem for p in (PACKAGE / "sky").glob("*.py")} - {"__init__"}
+    assert set(sky._MODULES) == files
+    for module, names in sky._PUBLIC.items():
+        home = importlib.import_module(f"evkat.sky.{module}")
+        for name in names:
+            assert getattr(sky, name) is getattr(home, name), name
+    assert set(dir(sky)) >= set(sky.__all__) | files

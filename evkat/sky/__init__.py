@@ -2,7 +2,8 @@
 
 - :mod:`evkat.sky.paper`: the paper's semi-analytical single-pass clear/turbid sky model (scene,
   row and pixel terms). Its public names are re-exported here, so ``from evkat import sky;
-  sky.luminance(...)`` reads as the question.
+  sky.luminance(...)`` reads as the question (each module is imported when one of its names is
+  first used).
 
 - :mod:`evkat.sky.measured`: the measured-sky mode, the paper's model with the few corrections
   measured skies call for. :func:`luminance`, :func:`channel_luminance`,
