@@ -1037,10 +1037,14 @@ def _with_objects(F, proj, objects, scene, tone, brightness, vividness, exposure
                   mask, labels, display="paper"):
     """The float picture F with ``objects`` drawn in, then shown by ``display`` (or cast to
     ``dtype`` when ``tone`` is None)."""
-    sky_only = F.copy() if labels and objects is not None and display != "eye" else F
+    seen = None
     if objects is not None:
         if display == "eye":
             objects = _objects.visible_to_eye(objects, F, proj, scene)
+        if labels and tone is not None:
+            # Only what an eye would find there is named (the Moon always), judged against the
+            # sky alone: before the objects are drawn into F.
+            seen = objects if display == "eye" else _objects.visible_to_eye(objects, F, proj, scene)
         _objects.draw(F, proj, objects, scene)  # never outside a fisheye's circle (Ω = 0 there)
     if tone is None:
         return F.astype(_float_dtype(dtype))
@@ -1056,9 +1060,8 @@ def _with_objects(F, proj, objects, scene, tone, brightness, vividness, exposure
     else:
         out = tone_map(F, tone, brightness=brightness, vividness=vividness, exposure=exposure,
                        key=key, mask=mask)
-    if labels and objects is not None:
+    if seen is not None:
         from . import labels as _labels
-        # Only what an eye would find there is named (the Moon always).
-        seen = objects if display == "eye" else _objects.visible_to_eye(objects, sky_only, proj, scene)
+
         out = _labels.draw_labels(out, proj, seen)
     return out
