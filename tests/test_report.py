@@ -480,6 +480,33 @@ def test_a_second_process_only_with_a_second_core(cores, spare, night_sky_now, m
             assert figure.result() is None
 
 
+def test_a_cpu_quota_counts_as_fewer_cores(tmp_path, monkeypatch):
+    """A control group's cap on CPU time (a container's ``--cpus``), cgroup v2 or v1, the
+    smallest along the group's parents: under one CPU's worth no second process is started."""
+    from evkat.night import figure_process
+
+    v2 = tmp_path / "v2"
+    (v2 / "a" / "b").mkdir(parents=True)
+    (v2 / "a" / "b" / "cpu.max").write_text("max 100000\n")
+    (v2 / "a" / "cpu.max").write_text("100000 100000\n")
+    (v2 / "cgroup").write_text("0::/a/b\n")
+    assert figure_process.cpu_quota(v2, v2 / "cgroup") == 1.0
+    v1 = tmp_path / "v1"
+    (v1 / "cpu,cpuacct" / "docker" / "x").mkdir(parents=True)
+    (v1 / "cpu,cpuacct" / "docker" / "x" / "cpu.cfs_quota_us").write_text("150000\n")
+    (v1 / "cpu,cpuacct" / "docker" / "x" / "cpu.cfs_period_us").write_text("100000\n")
+    (v1 / "cgroup").write_text("5:memory:/docker/x\n4:cpu,cpuacct:/docker/x\n")
+    assert figure_process.cpu_quota(v1, v1 / "cgroup") == 1.5
+    (v1 / "cpu,cpuacct" / "docker" / "x" / "cpu.cfs_quota_us").write_text("-1\n")
+    assert figure_process.cpu_quota(v1, v1 / "cgroup") is None  # no cap
+    assert figure_process.cpu_quota(tmp_path, tmp_path / "none") is None  # not Linux
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
+    for quota, cores in ((None, 4), (1.0, 1), (0.5, 1), (1.5, 2), (16.0, 4)):
+        monkeypatch.setattr(figure_process, "cpu_quota", lambda q=quota: q)
+        assert figure_process._cores() == cores
+        assert figure_process.spare_core() is (cores >= 2)
+
+
 def test_a_second_process_that_died_leaves_the_figure_to_this_one(night_sky_now, tmp_path,
                                                                   spare_core):
     """Killed before the job is sent, or after: the report is complete either way, with the

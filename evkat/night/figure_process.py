@@ -117,20 +117,74 @@ class FigureProcess:
 
 def spare_core() -> bool:
     """Whether a second process has a core besides this one's: this process may run on two or
-    more. Not the load average: the second process costs 0.14 s of CPU, and a later ``evkat
+    more (:func:`_cores`). Not the load average: the second process costs 0.14 s of CPU, and a later ``evkat
     tonight`` was faster with it at every load measured, both cores busy with other work
     included (docs/performance.md, "Later runs, fifth pass")."""
     return _cores() >= 2
 
 
 def _cores() -> int:
-    """The cores this process may run on (its affinity where the system says, else all)."""
+    """The cores this process may run on: its affinity where the system says (else all),
+    fewer where its control group caps its CPU time (a container run with ``--cpus 1`` sees
+    every core of the host but may use one: a second process would share that one)."""
+    import math
     import os
 
     try:
-        return len(os.sched_getaffinity(0))
+        cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
-        return os.cpu_count() or 1
+        cores = os.cpu_count() or 1
+    quota = cpu_quota()
+    return cores if quota is None else max(1, min(cores, math.ceil(quota)))
+
+
+def cpu_quota(root: Path = Path("/sys/fs/cgroup"), table: Path = Path("/proc/self/cgroup")):
+    """The CPUs' worth of time this process's control group and its parents allow (cgroup v2
+    ``cpu.max``, v1 ``cpu.cfs_quota_us`` / ``cpu.cfs_period_us``), the smallest along the
+    way; None where there is no cap or no such files (not Linux)."""
+    try:
+        lines = table.read_text().splitlines()
+    except OSError:
+        return None
+    caps = []
+    for line in lines:
+        try:
+            _, controllers, path = line.split(":", 2)
+        except ValueError:
+            continue
+        if controllers == "":  # v2: one hierarchy
+            folders, read = [root], _v2_quota
+        elif "cpu" in controllers.split(","):  # v1: the cpu controller's own hierarchy
+            folders, read = [root / controllers, root / "cpu"], _v1_quota
+        else:
+            continue
+        for base in folders:
+            parts = [p for p in path.strip("/").split("/") if p]
+            for depth in range(len(parts), -1, -1):  # the group itself, then its parents
+                cap = read(base.joinpath(*parts[:depth]))
+                if cap is not None:
+                    caps.append(cap)
+    return min(caps) if caps else None
+
+
+def _v2_quota(folder: Path):
+    try:
+        quota, period = (folder / "cpu.max").read_text().split()
+        if quota == "max":
+            return None
+        quota, period = int(quota), int(period)
+    except (OSError, ValueError):
+        return None
+    return quota / period if quota > 0 and period > 0 else None
+
+
+def _v1_quota(folder: Path):
+    try:
+        quota = int((folder / "cpu.cfs_quota_us").read_text())
+        period = int((folder / "cpu.cfs_period_us").read_text())
+    except (OSError, ValueError):
+        return None
+    return None if quota <= 0 or period <= 0 else quota / period
 
 
 def _send(stdin, data: bytes) -> None:
