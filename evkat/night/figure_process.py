@@ -117,9 +117,9 @@ class FigureProcess:
 
 def spare_core() -> bool:
     """Whether a second process has a core besides this one's: this process may run on two or
-    more (:func:`_cores`). Not the load average: the second process costs 0.14 s of CPU, and a later ``evkat
-    tonight`` was faster with it at every load measured, both cores busy with other work
-    included (docs/performance.md, "Later runs, fifth pass")."""
+    more (:func:`_cores`). Not the load average: the second process costs 0.14 s of CPU, and
+    a later ``evkat tonight`` was faster with it at every load measured, both cores busy with
+    other work included (docs/performance.md, "Later runs, fifth pass")."""
     return _cores() >= 2
 
 
@@ -218,6 +218,6 @@ def serve() -> int:
         return 0
     out.write(figure_png(zenith_figure(curve, **kw), zenith_metadata(curve)))
     out.close()
-    # Done: nothing is left to flush, and the interpreter's teardown (numba's and matplotlib's
-    # modules) would keep the first process waiting in communicate() for another 0.1-0.2 s.
+    # Done: nothing is left to flush, and the interpreter's teardown (matplotlib's modules)
+    # would keep the first process waiting in communicate() for longer.
     os._exit(0)

@@ -178,7 +178,7 @@ def render_frames(site, times, *, view: str = "panorama", width: int = 800, heig
     each. With ``objects`` the stars, planets and Moon are drawn (named with ``labels``);
     ``display``: 'paper', 'camera' or 'eye' (:mod:`evkat.pictures.display`); ``model``: the
     sky model, "paper" or "measured" (default the predictions',
-    `evkat.limits.PREDICTION_MODEL`).
+    :data:`evkat.limits.PREDICTION_MODEL`).
     """
     from ..astro.moon import moon_position
     from ..pictures import render

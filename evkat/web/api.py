@@ -97,7 +97,6 @@ NIGHT_PARAMETERS = {
 }
 
 
-
 def parse(query, spec):
     """:func:`evkat.web.params.parse`, with an absent ``model`` filled in as the command line
     fills it (:func:`evkat.limits.default_model`: the predictions' default, the paper's on Mars)."""
