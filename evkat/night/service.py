@@ -84,20 +84,16 @@ class SunNow:
 
 def sun_now(site, when: _dt.datetime, model: str = PREDICTION_MODEL) -> SunNow:
     """Where the Sun is at ``when`` (aware) seen from ``site``, and the ozone of ``model``."""
-    from ..astro.position import (ecliptic_longitude, ozone_du, refraction, standard_pressure,
-                                  sun_position)
+    from ..astro.position import ecliptic_longitude, refraction, standard_pressure, sun_position
 
     geo = sun_position(when, site.latitude, site.longitude, site.height_m)
     elevation = float(geo.elevation)
-    omega = float(ecliptic_longitude(when))
     return SunNow(
         time=when, elevation=elevation,
         apparent_elevation=elevation + float(refraction(elevation,
                                                         standard_pressure(site.height_m))),
-        azimuth=float(geo.azimuth) % 360.0, ecliptic_longitude=omega,
-        ozone_du=float(ozone_du(site.latitude, omega,
-                                source=sky.OZONE_SOURCE[sky.check_model(model)])),
-        model=model)
+        azimuth=float(geo.azimuth) % 360.0, ecliptic_longitude=float(ecliptic_longitude(when)),
+        ozone_du=twilight.default_ozone(site, when, model), model=model)
 
 
 @dataclass(frozen=True)
