@@ -194,22 +194,21 @@ def twilight_offset(sun_zenith, rates, knots=TWILIGHT_KNOTS):
 def _twilight_offset_one(sun_zenith: float, rates) -> float:
     """:func:`twilight_offset` of one θs with :data:`TWILIGHT_KNOTS` (a picture's Sun), in
     floats: the same value (np.interp's formula, cell by cell), ~1.5 µs instead of ~6 µs of
-    numpy wrappers. The knots and the standard table are looked up once per ``rates`` object."""
-    t = _ONE_SUN.get(id(rates))
-    if t is None or t[0] is not rates:
-        knots, at = _knot_magnitudes(tuple(map(float, rates)), tuple(map(float, TWILIGHT_KNOTS)))
-        zenith, m_std = _standard_table(90.0 + float(knots[-1]))
-        t = (rates, knots.tolist(), at.tolist(), zenith.tolist(), m_std.tolist())
-        if len(_ONE_SUN) > 32:
-            _ONE_SUN.clear()
-        _ONE_SUN[id(rates)] = t
-    _, knots, at, zenith, m_std = t
+    numpy wrappers."""
+    knots, at, zenith, m_std = _one_sun_tables(
+        rates if isinstance(rates, tuple) else tuple(map(float, rates)))
     d = min(max(sun_zenith - 90.0, 0.0), knots[-1])
     return m_std[0] + _interp1(d, knots, at) - _interp1(90.0 + d, zenith, m_std,
                                                         step=_STANDARD_STEP)
 
 
-_ONE_SUN: dict = {}
+@functools.lru_cache(maxsize=8)
+def _one_sun_tables(rates):
+    """The knots, m(δ) − m_std(0) at them and the standard table, as lists, for ``rates`` (a
+    tuple: a MeasuredSky's): looked up once per set of rates."""
+    knots, at = _knot_magnitudes(tuple(map(float, rates)), tuple(map(float, TWILIGHT_KNOTS)))
+    zenith, m_std = _standard_table(90.0 + float(knots[-1]))
+    return knots.tolist(), at.tolist(), zenith.tolist(), m_std.tolist()
 
 
 def _interp1(x, xp, fp, step=None):
