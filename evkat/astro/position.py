@@ -404,10 +404,15 @@ def sun_track(tt1, tt2):
 def lagrange_weights(u):
     """The 4-point Lagrange weights (..., 4) for nodes k−1, k, k+1, k+2 of a uniform grid at
     offsets ``u`` from node k in units of the spacing (exact for cubics)."""
-    u = np.asarray(u, float)
+    return np.stack(lagrange_terms(np.asarray(u, float)), axis=-1)
+
+
+def lagrange_terms(u):
+    """:func:`lagrange_weights` as a tuple of four, for a float ``u`` as for an array (one
+    point in floats costs a fifth of the stacked array's numpy)."""
     um2, um1, up1 = u - 2.0, u - 1.0, u + 1.0
     a, b = u * um1, up1 * um2
-    return np.stack([-a * um2 / 6.0, b * um1 / 2.0, -b * u / 2.0, a * up1 / 6.0], axis=-1)
+    return -a * um2 / 6.0, b * um1 / 2.0, -b * u / 2.0, a * up1 / 6.0
 
 
 def _lagrange4(values, idx, u):

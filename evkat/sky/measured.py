@@ -70,7 +70,7 @@ from ..errors import EvkatError
 # The sky models a caller can choose, and the one predictions default to: defined with the
 # product's choices (evkat.limits), where the faces read them without loading the kernels.
 from ..limits import MODELS, PREDICTION_MODEL  # noqa: F401 - re-exported
-from ..astro.position import lagrange_weights
+from ..astro.position import lagrange_terms, lagrange_weights
 from . import paper, photometry
 from .floor import NATURAL_ZENITH_MAG, natural_glow
 from .moonlight import (MOON_COLOUR, NIGHTGLOW_W3, moon_sun_ratio, paper_extinction,
@@ -348,10 +348,7 @@ def _sea_level_zenith_at(sun_zenith, turbidity, ozone_du, atmosphere, floor):
     if not good[cell]:
         return sea_level_zenith(sun_zenith, turbidity=turbidity, ozone_du=ozone_du,
                                 atmosphere=atmosphere, floor=floor)
-    x = f - cell
-    # evkat.astro.position.lagrange_weights(x), in floats: its numpy costs 5 µs more for a point.
-    w = ((x - 1.0) * (x - 2.0) * x / -6.0, (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0,
-         (x + 1.0) * x * (x - 2.0) / -2.0, (x + 1.0) * x * (x - 1.0) / 6.0)
+    w = lagrange_terms(f - cell)  # in floats: the stacked weights' numpy costs 5 µs more
     return np.exp(w[0] * logs[cell] + w[1] * logs[cell + 1] + w[2] * logs[cell + 2]
                   + w[3] * logs[cell + 3])
 
