@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import statistics
 import subprocess
 import sys
@@ -23,22 +22,18 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_tonight import run_cpu  # the same timing of a child process
+
 REPO = Path(__file__).resolve().parent.parent
 
 
 def child_run(cmd, env, cwd, cache: Path, shipped: set):
-    """(wall s, CPU s, entries compiled) of one run: compiled are the machine-code files
-    (``*.nbc``) the run added to the user cache beyond those copied from the wheel. Counted from
-    the files rather than numba's NUMBA_DEBUG_CACHE log, whose printing slows the run."""
+    """(wall s, CPU s, entries compiled) of one run (:func:`bench_tonight.run_cpu`): compiled
+    are the machine-code files (``*.nbc``) the run added to the user cache beyond those copied
+    from the wheel. Counted from the files rather than numba's NUMBA_DEBUG_CACHE log, whose
+    printing slows the run."""
     before = _entries(cache)
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t = time.perf_counter()
-    run = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
-    wall = time.perf_counter() - t
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if run.returncode:
-        raise SystemExit(run.stderr)
-    cpu = (after.ru_utime - usage.ru_utime) + (after.ru_stime - usage.ru_stime)
+    wall, cpu = run_cpu(cmd, env, cwd)
     return wall, cpu, len(_entries(cache) - before - shipped)
 
 

@@ -297,14 +297,15 @@ def command_rows(a, env, start, wall_label, cpu_label, first=False):
     line(cpu_label, (statistics.median(cpus), min(cpus)), "s", 1.0)
 
 
-def run_cpu(cmd, env):
-    """(wall, CPU user+system) seconds of one child process."""
+def run_cpu(cmd, env, cwd=None):
+    """(wall, CPU user+system) seconds of one child process (``cwd``: its folder)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, env=env, cwd=cwd, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--child-phases"]:
