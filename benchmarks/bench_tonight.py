@@ -118,7 +118,8 @@ def main():
     for label, code in (("python start-up alone", "pass"), ("import numpy", "import numpy"),
                         ("import astropy.time", "import astropy.time"),
                         ("import numba", "import numba"),
-                        ("import evkat.sky (kernels built on first use)", "import evkat.sky"),
+                        ("import the model, evkat.sky.paper (kernels built on first use)",
+                         "import evkat.sky.paper"),
                         ("evkat.sky + first zenith_luminance (cache)",
                          "import evkat.sky; evkat.sky.zenith_luminance(96.0)"),
                         ("the same without scipy and cffi", _PLAIN_CODE
@@ -164,7 +165,8 @@ def _phases_child(argv):
 
     timed_import("numpy", "numpy")
     timed_import("evkat.cli (argparse, the commands' parsers)", "evkat.cli")
-    timed_import("numba + the model (evkat.sky)", "numba", "evkat.sky")
+    # evkat.sky loads its modules at first use (PEP 562): the model is evkat.sky.paper.
+    timed_import("numba + the model (evkat.sky.paper)", "numba", "evkat.sky.paper")
     timed_import("the night service (ephemeris, ERFA)", "evkat.night.service")
     import importlib.util
 
