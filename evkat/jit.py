@@ -199,6 +199,9 @@ def seed(folder: Path, package: Path = _PACKAGE) -> int:
 
 
 def _copy_atomically(source: Path, target: Path) -> None:
+    # Not evkat.files.atomic_path: that one fsyncs the file and its folder for the user's
+    # output; a cache entry needs no durability (numba's own writes have none), and a lost
+    # entry is only compiled again.
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".seed-", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as out, open(source, "rb") as src:
