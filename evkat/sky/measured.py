@@ -473,11 +473,18 @@ def measured_channels(sun_zenith, view_zenith, delta_azimuth, *, altitude_km=0.0
     if not params.floor:
         return Y
     # On the view zenith angles as given (numpy broadcasts the sum): once per row, not per pixel.
-    # The extinction of the paper's air, as sky.glow.night_sky uses for the same floor.
-    H = np.minimum(np.asarray(altitude_km, float), 89.0)
-    floor = natural_glow(np.asarray(view_zenith, float), zenith_mag=params.floor_zenith_mag,
-                         extinction=paper_extinction(altitude_km, turbidity, ozone_du), altitude_km=H)
+    floor = _natural_floor(np.asarray(view_zenith, float), altitude_km, turbidity, ozone_du,
+                           params.floor_zenith_mag)
     return Y + np.asarray(floor)[..., None]
+
+
+def _natural_floor(view_zenith, altitude_km, turbidity, ozone_du, zenith_mag):
+    """Correction 1's floor, cd/m²: :func:`natural_glow` with the extinction of the paper's
+    air (:func:`~evkat.sky.moonlight.paper_extinction`), as :func:`evkat.sky.glow.night_sky`
+    uses for the same floor."""
+    return natural_glow(view_zenith, zenith_mag=zenith_mag,
+                        extinction=paper_extinction(altitude_km, turbidity, ozone_du),
+                        altitude_km=altitude_km)
 
 
 def moonlight_channels(moon_zenith, view_zenith, delta_azimuth, moon_magnitude, *,
@@ -630,9 +637,7 @@ def _zenith_floor(altitude_km, turbidity, ozone_du, floor_zenith_mag):
     """The natural floor at the zenith, cd/m² (correction 1, :func:`natural_glow` at θv = 0 with
     the paper's air's extinction): it depends on the air only, so it is cached (~25 µs a
     picture otherwise)."""
-    return float(natural_glow(0.0, zenith_mag=floor_zenith_mag,
-                              extinction=paper_extinction(altitude_km, turbidity, ozone_du),
-                              altitude_km=min(altitude_km, 89.0)))
+    return float(_natural_floor(0.0, altitude_km, turbidity, ozone_du, floor_zenith_mag))
 
 
 def _rows(view_zenith, altitude_km, turbidity, ozone_du, params):
@@ -650,9 +655,7 @@ def _rows(view_zenith, altitude_km, turbidity, ozone_du, params):
 def _rows_cached(tv_bytes, altitude_km, turbidity, ozone_du, horizon, floor_zenith_mag):
     tv = np.frombuffer(tv_bytes, dtype=np.float64)
     m0 = np.minimum(paper.relative_air_mass(np.cos(np.radians(tv)), 500.0), 75.0)
-    floor = natural_glow(tv, zenith_mag=floor_zenith_mag,
-                         extinction=paper_extinction(altitude_km, turbidity, ozone_du),
-                         altitude_km=min(altitude_km, 89.0))
+    floor = _natural_floor(tv, altitude_km, turbidity, ozone_du, floor_zenith_mag)
     out = (m0 ** horizon, np.asarray(floor, dtype=np.float64))
     for a in out:
         a.setflags(write=False)  # shared between pictures
